@@ -1,0 +1,236 @@
+"""Sensing and actuation noise as TorchRL transforms (paper Supp. A), active in training and evaluation.
+
+One transform per noise source:
+
+- :class:`ProprioceptiveNoise`: additive Gaussian on ``joint_pos`` (rad / m) and ``joint_vel`` (rad/s / m/s).
+- :class:`ActuationNoise`: additive Gaussian on the ``action`` on its way to the env, clipped to [-1, 1].
+  The policy's own (noise-free) action stays in the collected data, so PPO scores the action it sampled.
+- :class:`PerceptionNoise`: integer pixel perturbation, uniform in [-amplitude, amplitude], on the uint8
+  ``rgb`` image, clipped to [0, 255].
+- :class:`TrackingNoise`: Gaussian on the tracked affordance points ``aff_points`` (m, world) plus tracking
+  failures that freeze them for a fixed number of frames; ``hand_aff_dist`` is recomputed from the noisy
+  points so the noise reaches the policy's distance input.
+
+Randomness: every transform draws from torch's global RNG, so ``torch.manual_seed(s)`` before the env's first
+reset fixes all noise. TorchRL's ``ParallelEnv`` seeds each worker's global RNG in ``set_seed``, so batched
+workers draw different but reproducible noise.
+
+Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
+are in physical units (metres, radians, pixel levels, action units).
+
+Noise presets (``conf/noise``); Supp. A gives the heavy values except the actuation sigma:
+
+=================  ======  =======  ============================================================
+field              light   heavy    note
+=================  ======  =======  ============================================================
+proprio_std        0.005   0.01     rad, rad/s (paper: 0.01)
+action_std         0.02    0.05     action units, actions in [-1, 1] (paper gives no value)
+pixel_amplitude    2       5        pixel levels of 255 (paper: [-5, 5])
+tracking_std       0.005   0.01     m (paper: 1 cm)
+freeze_frames      10      20       control steps (paper: 20 frames)
+freeze_prob        0.005   0.01     per fresh step (paper: "random intervals"; heavy freezes ~17% of steps)
+=================  ======  =======  ============================================================
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs.transforms import Transform
+
+OBS_TYPES = ("state", "visual")
+
+
+class NoiseConfigError(ValueError):
+    """A noise parameter is out of its range."""
+
+
+def _unbounded_specs(observation_spec: Composite, keys: list) -> Composite:
+    """Replace the ``Bounded`` specs of ``keys`` by ``Unbounded`` ones: additive noise can leave any bound."""
+    for key in keys:
+        spec = observation_spec.get(key, None)
+        if isinstance(spec, Bounded):
+            observation_spec[key] = Unbounded(shape=spec.shape, device=spec.device, dtype=spec.dtype)
+    return observation_spec
+
+
+class ProprioceptiveNoise(Transform):
+    """Additive zero-mean Gaussian noise of standard deviation ``std`` on ``joint_pos`` and ``joint_vel``.
+
+    Applied to every observation, including the one returned by reset. ``std`` is in the observations' own
+    units (rad for hinges, m for the arm slides; per second for velocities).
+    """
+
+    def __init__(self, std: float):
+        if not std > 0:
+            raise NoiseConfigError(f"noise.proprio_std must be > 0, got {std}")
+        super().__init__(in_keys=["joint_pos", "joint_vel"], out_keys=["joint_pos", "joint_vel"])
+        self.std = float(std)
+
+    def _apply_transform(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs + self.std * torch.randn_like(obs)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        return _unbounded_specs(observation_spec, self.out_keys)
+
+
+class ActuationNoise(Transform):
+    """Additive zero-mean Gaussian noise of standard deviation ``std`` (action units) on the ``action``.
+
+    Runs as an inverse transform: the env steps with ``clip(action + noise, -1, 1)`` while the collected data
+    keeps the policy's action. The action spec is unchanged.
+    """
+
+    def __init__(self, std: float):
+        if not std > 0:
+            raise NoiseConfigError(f"noise.action_std must be > 0, got {std}")
+        super().__init__(in_keys_inv=["action"], out_keys_inv=["action"])
+        self.std = float(std)
+
+    def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
+        return (action + self.std * torch.randn_like(action)).clamp(-1.0, 1.0)
+
+
+class PerceptionNoise(Transform):
+    """Integer pixel noise, uniform in [-amplitude, amplitude], on the uint8 ``rgb`` image, clipped to [0, 255].
+
+    Drawn independently for every pixel and channel; the image stays uint8.
+    """
+
+    def __init__(self, amplitude: int):
+        if int(amplitude) != amplitude or not amplitude > 0:
+            raise NoiseConfigError(f"noise.pixel_amplitude must be a positive integer, got {amplitude}")
+        super().__init__(in_keys=["rgb"], out_keys=["rgb"])
+        self.amplitude = int(amplitude)
+
+    def _apply_transform(self, rgb: torch.Tensor) -> torch.Tensor:
+        if rgb.dtype != torch.uint8:
+            raise NoiseConfigError(f"PerceptionNoise expects a uint8 'rgb' observation, got {rgb.dtype}")
+        noise = torch.randint(-self.amplitude, self.amplitude + 1, rgb.shape, dtype=torch.int16, device=rgb.device)
+        return (rgb.to(torch.int16) + noise).clamp(0, 255).to(torch.uint8)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+
+def hand_affordance_distances(hand_points: torch.Tensor, aff_points: torch.Tensor) -> torch.Tensor:
+    """Pairwise distances (m) between hand points (..., N, 3) and affordance points (..., M, 3).
+
+    Returns (..., N * M), row-major: entry ``i * M + j`` is ``||hand_points[i] - aff_points[j]||``.
+    """
+    diff = hand_points.unsqueeze(-2) - aff_points.unsqueeze(-3)
+    return diff.norm(dim=-1).flatten(-2)
+
+
+class TrackingNoise(Transform):
+    """Noisy object tracking: Gaussian noise on ``aff_points`` and tracking failures that freeze them.
+
+    Every step, a tracker that is not frozen emits ``aff_points + N(0, std^2)`` (independent per coordinate,
+    metres). After each such fresh emission, with probability ``freeze_prob`` the tracker freezes: the next
+    ``freeze_frames`` steps emit that same value again, after which it emits fresh values. A freeze therefore
+    lasts exactly ``freeze_frames`` steps and never chains directly into the next one. ``hand_aff_dist`` is
+    recomputed from ``hand_points`` and the emitted points (see :func:`hand_affordance_distances`).
+
+    The per-env tracker state (held points, frames left) lives in the transform, is shaped like the env's
+    batch and is reset for the envs flagged by the ``"_reset"`` mask (all envs when the mask is absent).
+    ``std = 0`` keeps only the freezes; ``freeze_prob = 0`` keeps only the Gaussian noise.
+    """
+
+    def __init__(self, std: float, freeze_frames: int, freeze_prob: float):
+        if not std >= 0:
+            raise NoiseConfigError(f"noise.tracking_std must be >= 0, got {std}")
+        if int(freeze_frames) != freeze_frames or freeze_frames < 0:
+            raise NoiseConfigError(f"noise.freeze_frames must be a non-negative integer, got {freeze_frames}")
+        if not 0 <= freeze_prob <= 1:
+            raise NoiseConfigError(f"noise.freeze_prob must be in [0, 1], got {freeze_prob}")
+        super().__init__(in_keys=["aff_points", "hand_points"], out_keys=["aff_points", "hand_aff_dist"])
+        self.std = float(std)
+        self.freeze_frames = int(freeze_frames)
+        self.freeze_prob = float(freeze_prob)
+        self.register_buffer("_held_points", None, persistent=False)
+        self.register_buffer("_frames_left", None, persistent=False)
+
+    @property
+    def reset_key(self):
+        reset_keys = self.parent.reset_keys if self.parent is not None else ["_reset"]
+        if len(reset_keys) != 1:
+            raise NoiseConfigError(f"TrackingNoise needs an env with a single reset key, got {reset_keys}")
+        return reset_keys[0]
+
+    def _draw_freezes(self, batch_shape: torch.Size, device: torch.device) -> torch.Tensor:
+        """Frames to freeze after a fresh emission: ``freeze_frames`` with probability ``freeze_prob``, else 0."""
+        starts = torch.rand(batch_shape, device=device) < self.freeze_prob
+        return starts.long() * self.freeze_frames
+
+    def _emit(self, next_tensordict: TensorDictBase, held: torch.Tensor) -> torch.Tensor:
+        """Write the emitted points (held ones where ``held``, fresh noisy ones elsewhere) and the distances."""
+        clean = next_tensordict.get("aff_points")
+        fresh = clean + self.std * torch.randn_like(clean)
+        points = torch.where(held[..., None, None], self._held_points, fresh)
+        self._held_points = points
+        next_tensordict.set("aff_points", points)
+        next_tensordict.set("hand_aff_dist", hand_affordance_distances(next_tensordict.get("hand_points"), points))
+        return points
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        clean = tensordict_reset.get("aff_points")
+        batch_shape = clean.shape[:-2]
+        if self._held_points is None or self._held_points.shape != clean.shape:
+            self._held_points = torch.zeros_like(clean)
+            self._frames_left = torch.zeros(batch_shape, dtype=torch.long, device=clean.device)
+        reset = tensordict.get(self.reset_key, None)
+        if reset is None:
+            reset = torch.ones(batch_shape, dtype=torch.bool, device=clean.device)
+        else:
+            reset = reset.reshape(*batch_shape, -1).any(-1)
+        # Envs not being reset keep their state; TorchRL discards their entries of the reset output anyway.
+        self._emit(tensordict_reset, held=~reset)
+        self._frames_left = torch.where(reset, self._draw_freezes(batch_shape, clean.device), self._frames_left)
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self._frames_left is None:
+            raise RuntimeError("TrackingNoise: the env must be reset before it is stepped")
+        frozen = self._frames_left > 0
+        self._emit(next_tensordict, held=frozen)
+        fresh_freezes = self._draw_freezes(frozen.shape, frozen.device)
+        self._frames_left = torch.where(frozen, self._frames_left - 1, fresh_freezes)
+        return next_tensordict
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        return _unbounded_specs(observation_spec, self.out_keys)
+
+
+def make_noise_transforms(noise_cfg: Any, obs: str) -> list[Transform]:
+    """The noise transforms enabled in ``noise_cfg``, for observation type ``obs`` ("state" or "visual").
+
+    ``noise_cfg`` has the fields ``proprio_std``, ``action_std``, ``pixel_amplitude``, ``tracking_std``,
+    ``freeze_frames`` and ``freeze_prob``; a value of 0 or None disables its source. Tracking noise is enabled
+    when it has Gaussian noise or freezes (``freeze_frames`` and ``freeze_prob`` both non-zero). Perception
+    noise is only built for ``obs="visual"`` (the state observation has no image).
+    """
+    if obs not in OBS_TYPES:
+        raise NoiseConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
+    transforms: list[Transform] = []
+    if noise_cfg.proprio_std:
+        transforms.append(ProprioceptiveNoise(noise_cfg.proprio_std))
+    if noise_cfg.action_std:
+        transforms.append(ActuationNoise(noise_cfg.action_std))
+    if noise_cfg.pixel_amplitude and obs == "visual":
+        transforms.append(PerceptionNoise(noise_cfg.pixel_amplitude))
+    freezes = bool(noise_cfg.freeze_frames) and bool(noise_cfg.freeze_prob)
+    if noise_cfg.tracking_std or freezes:
+        transforms.append(
+            TrackingNoise(
+                std=noise_cfg.tracking_std or 0.0,
+                freeze_frames=noise_cfg.freeze_frames if freezes else 0,
+                freeze_prob=noise_cfg.freeze_prob if freezes else 0.0,
+            )
+        )
+    return transforms

@@ -1,0 +1,49 @@
+"""The tabletop arena: a floor, a table whose top is the z = 0 plane, lights and a third-person camera."""
+
+from __future__ import annotations
+
+from dm_control import composer, mjcf
+
+
+class TableArena(composer.Arena):
+    """A 0.9 m x 0.9 m table (the DAPG relocate table) with its top at z = 0, centred at the world origin.
+
+    Rendering is set up for speed on CPU: no shadows, no reflections, a small offscreen buffer.
+    """
+
+    def _build(self, table_friction: tuple[float, float, float], name: str = "arena"):
+        super()._build(name=name)
+        self._mjcf_root.visual.quality.shadowsize = 0
+        self._mjcf_root.visual.quality.offsamples = 0
+        getattr(self._mjcf_root.visual, "global").offwidth = 640
+        getattr(self._mjcf_root.visual, "global").offheight = 480
+        self._mjcf_root.visual.headlight.ambient = (0.4, 0.4, 0.4)
+        self._mjcf_root.visual.headlight.diffuse = (0.5, 0.5, 0.5)
+        self._mjcf_root.asset.add(
+            "texture", name="floor_checker", type="2d", builtin="checker",
+            rgb1=(0.2, 0.3, 0.4), rgb2=(0.1, 0.2, 0.3), width=64, height=64,
+        )
+        floor_material = self._mjcf_root.asset.add(
+            "material", name="floor", texture="floor_checker", texrepeat=(8, 8), reflectance=0.0
+        )
+        table_material = self._mjcf_root.asset.add("material", name="table", rgba=(0.75, 0.7, 0.62, 1.0), reflectance=0.0)
+        self._mjcf_root.worldbody.add(
+            "geom", name="floor", type="plane", size=(2.0, 2.0, 0.1), pos=(0, 0, -0.75),
+            material=floor_material, contype=0, conaffinity=0,
+        )
+        self._table = self._mjcf_root.worldbody.add("body", name="table")
+        self._table_top = self._table.add(
+            "geom", name="table_top", type="box", size=(0.45, 0.45, 0.025), pos=(0, 0, -0.025),
+            friction=table_friction, material=table_material,
+        )
+        self._mjcf_root.worldbody.add(
+            "light", name="top_light", pos=(0, -0.5, 2.0), dir=(0, 0.25, -1), directional=True, castshadow=False,
+            diffuse=(0.6, 0.6, 0.6),
+        )
+        self._mjcf_root.worldbody.add(
+            "camera", name="third_person", pos=(0.75, -0.75, 0.6), xyaxes=(0.707, 0.707, 0, -0.3, 0.3, 0.9), fovy=45
+        )
+
+    @property
+    def table_top(self) -> mjcf.Element:
+        return self._table_top

@@ -1,0 +1,288 @@
+"""The grasping task: the Adroit over a table, one object of a set, 200 control steps at 100 Hz.
+
+The task exposes the per-step quantities that rewards and metrics read (``StepQuantities``): contact flags,
+touch, hand points, affordance points, their distances, the object pose. It defines no reward of its own
+beyond an optional ``reward_fn`` of those quantities (the reward terms live in ``dexvip.rewards``).
+
+Everything heavy is computed once per control step (``after_step``), never per physics substep, and the
+contact tests are vectorised over MuJoCo's contact array.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+from dm_control import composer
+from dm_control.composer.observation import observable
+
+from dexvip.sim.arena import TableArena
+from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
+from dexvip.sim.props import ObjectPhysics, ObjectSet
+from dexvip.sim.vision import EgocentricVision
+
+# Geom categories for the contact classification, and which of (hand–object, object–table, hand–table) a
+# contact between two categories is, in either order.
+_OTHER, _HAND, _OBJECT, _TABLE = 0, 1, 2, 3
+_PAIR_FLAGS = np.zeros((4, 4, 3), dtype=bool)
+for _flag, (_a, _b) in enumerate(((_HAND, _OBJECT), (_OBJECT, _TABLE), (_HAND, _TABLE))):
+    _PAIR_FLAGS[_a, _b, _flag] = _PAIR_FLAGS[_b, _a, _flag] = True
+
+
+class SimulationError(RuntimeError):
+    """The world cannot start an episode (e.g. an object intersecting or falling through the table)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskConfig:
+    """Timing (s), episode length (control steps), object placement and observation switches."""
+
+    episode_steps: int
+    control_timestep: float
+    physics_timestep: float
+    yaw_range_deg: tuple[float, float]
+    object_position: tuple[float, float]
+    drop_height: float
+    touch_threshold: float
+    initial_hand_pose: tuple[float, ...] | None
+    visual: bool
+    image_size: int
+    affordance_splat_radius: int
+    max_initial_penetration: float
+
+
+@dataclasses.dataclass(frozen=True)
+class StepQuantities:
+    """What the world tells rewards and metrics at one control step (world frame, metres)."""
+
+    object_name: str
+    grasped: bool  # hand–object contact and no object–table contact
+    lifted: bool  # grasped, and no hand–table contact either
+    hand_object_contact: bool
+    object_table_contact: bool
+    hand_table_contact: bool
+    touch: np.ndarray  # (21,) bool
+    touch_fraction: float
+    hand_points: np.ndarray  # (10, 3)
+    aff_points: np.ndarray  # (20, 3)
+    hand_aff_dist: np.ndarray  # (10, 20)
+    object_pos: np.ndarray  # (3,) object frame origin
+    object_quat: np.ndarray  # (4,) w x y z
+    object_com: np.ndarray  # (3,)
+    joint_pos: np.ndarray  # (30,)
+    joint_vel: np.ndarray  # (30,)
+
+
+class GraspTask(composer.Task):
+    """Grasp and lift one object of a set with the Adroit (paper Sec. 3.1)."""
+
+    def __init__(
+        self,
+        assets: Sequence,
+        config: TaskConfig,
+        hand_physics: HandPhysics,
+        object_physics: ObjectPhysics,
+        camera: EgocentricCameraSpec,
+        table_friction: tuple[float, float, float],
+        reward_fn: Callable[[StepQuantities], float] | None = None,
+    ):
+        self._config = config
+        self._arena = TableArena(table_friction=table_friction)
+        self._hand = AdroitHand(physics=hand_physics, camera=camera)
+        self._arena.attach(self._hand)
+        self._objects = ObjectSet(assets=assets, physics=object_physics)
+        self._arena.add_free_entity(self._objects)
+        self._reward_fn = reward_fn
+        self.set_timesteps(control_timestep=config.control_timestep, physics_timestep=config.physics_timestep)
+        self._quantities: StepQuantities | None = None
+        self._object_index_override: int | None = None
+        self._yaw_override: float | None = None
+        self._vision = (
+            EgocentricVision(self._hand.egocentric_camera, config.image_size, config.affordance_splat_radius)
+            if config.visual
+            else None
+        )
+        self._build_observables()
+
+    # ----- composer API -------------------------------------------------------------------------------
+    @property
+    def root_entity(self):
+        return self._arena
+
+    @property
+    def hand(self) -> AdroitHand:
+        return self._hand
+
+    @property
+    def objects(self) -> ObjectSet:
+        return self._objects
+
+    @property
+    def config(self) -> TaskConfig:
+        return self._config
+
+    @property
+    def task_observables(self):
+        return self._task_observables
+
+    def _build_observables(self):
+        # Observables read the quantities computed once per control step in ``after_step``: composer
+        # evaluates them after that hook, at the last substep only.
+        quantity = lambda name: (lambda physics: getattr(self._quantities, name))  # noqa: E731
+        obs = {
+            "joint_pos": observable.Generic(quantity("joint_pos")),
+            "joint_vel": observable.Generic(quantity("joint_vel")),
+            "touch": observable.Generic(lambda physics: self._quantities.touch.astype(np.float64)),
+            "hand_points": observable.Generic(quantity("hand_points")),
+            "aff_points": observable.Generic(quantity("aff_points")),
+            "hand_aff_dist": observable.Generic(lambda physics: self._quantities.hand_aff_dist.ravel()),
+        }
+        if self._vision is not None:
+            obs["rgb"] = observable.Generic(lambda physics: self._vision.rgb)
+            obs["depth"] = observable.Generic(lambda physics: self._vision.depth)
+            obs["aff_map"] = observable.Generic(lambda physics: self._vision.affordance_map)
+        for o in obs.values():
+            o.enabled = True
+        self._task_observables = obs
+
+    def after_compile(self, physics, random_state):
+        del random_state
+        hand_geoms = physics.bind(self._hand.collision_geoms).element_id
+        self._geom_category = np.full(physics.model.ngeom, _OTHER, dtype=np.int8)
+        self._geom_category[hand_geoms] = _HAND
+        self._geom_category[physics.bind(self._arena.table_top).element_id] = _TABLE
+        self._object_geom_ids = self._objects.all_geom_ids(physics)
+        self._touch_adr = np.asarray(physics.bind(self._hand.touch_sensors).adr)
+        self._hand_point_ids = np.asarray(physics.bind(self._hand.hand_point_sites).element_id)
+        self._object_body_id = physics.bind(self._objects.body).element_id
+        self._qpos_adr = np.asarray(physics.bind(self._hand.joints).qposadr)
+        self._qvel_adr = np.asarray(physics.bind(self._hand.joints).dofadr)
+        actuators = physics.bind(self._hand.actuators)
+        ctrlrange = np.asarray(actuators.ctrlrange)
+        self._ctrl_low, self._ctrl_high = ctrlrange[:, 0], ctrlrange[:, 1]
+        self._ctrl_half_span = 0.5 * (self._ctrl_high - self._ctrl_low)
+        self._actuator_ids = np.asarray(actuators.element_id)
+        joint_range = np.asarray(physics.bind(self._hand.joints).range)
+        if self._config.initial_hand_pose is None:
+            self._initial_pose = np.clip(np.zeros(30), joint_range[:, 0], joint_range[:, 1])
+        else:
+            self._initial_pose = np.asarray(self._config.initial_hand_pose, dtype=np.float64)
+        if self._vision is not None:
+            self._vision.after_compile(physics)
+        # The observation spec is read right after compilation, before any episode.
+        self._geom_category[self._objects.geom_ids(physics)] = _OBJECT
+        self._episode_yaw = 0.0
+        self._update_quantities(physics)
+
+    def action_spec(self, physics):
+        from dm_env import specs
+
+        return specs.BoundedArray((30,), np.float64, -np.ones(30), np.ones(30), name="action")
+
+    def select_next_episode(self, object_index: int | None = None, yaw: float | None = None) -> None:
+        """Fix the object (index into the set) and yaw (rad) of the next episode; ``None`` samples them."""
+        self._object_index_override = object_index
+        self._yaw_override = yaw
+
+    def initialize_episode(self, physics, random_state):
+        n = len(self._objects.names)
+        index = self._object_index_override if self._object_index_override is not None else random_state.randint(n)
+        low, high = np.deg2rad(self._config.yaw_range_deg)
+        yaw = self._yaw_override if self._yaw_override is not None else random_state.uniform(low, high)
+        self._objects.activate(physics, index)
+        self._geom_category[self._object_geom_ids] = _OTHER
+        self._geom_category[self._objects.geom_ids(physics)] = _OBJECT
+        physics.data.qpos[self._qpos_adr] = self._initial_pose
+        physics.data.qvel[self._qvel_adr] = 0.0
+        physics.data.ctrl[self._actuator_ids] = self._initial_pose
+        x, y = self._config.object_position
+        quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        self._objects.set_pose(physics, np.array([x, y, self._config.drop_height]), quat)
+        self._episode_yaw = float(yaw)
+        physics.forward()
+        self._check_initial_state(physics)
+        self._update_quantities(physics)
+
+    def _check_initial_state(self, physics):
+        contact = physics.data.contact
+        ncon = physics.data.ncon
+        if ncon:
+            cats = self._geom_category[contact.geom[:ncon]]
+            on_table = ((cats[:, 0] == _OBJECT) & (cats[:, 1] == _TABLE)) | (
+                (cats[:, 0] == _TABLE) & (cats[:, 1] == _OBJECT)
+            )
+            deepest = contact.dist[:ncon][on_table].min(initial=0.0)
+            if deepest < -self._config.max_initial_penetration:
+                raise SimulationError(
+                    f"object '{self._objects.active_asset.name}' ({self._objects.active_asset.source}) starts "
+                    f"{-deepest * 1000:.1f} mm inside the table: its lowest point must rest on z = 0"
+                )
+
+    def before_step(self, physics, action, random_state):
+        del random_state
+        physics.data.ptr.ctrl[self._actuator_ids] = self.ctrl_from_action(action)
+
+    def after_step(self, physics, random_state):
+        del random_state
+        self._update_quantities(physics)
+
+    def get_reward(self, physics):
+        del physics
+        return 0.0 if self._reward_fn is None else float(self._reward_fn(self._quantities))
+
+    # ----- quantities ---------------------------------------------------------------------------------
+    @property
+    def quantities(self) -> StepQuantities:
+        return self._quantities
+
+    @property
+    def episode_yaw(self) -> float:
+        """Yaw (rad) about world z of the current episode's object."""
+        return self._episode_yaw
+
+    def ctrl_from_action(self, action: np.ndarray) -> np.ndarray:
+        """Actuator targets (rad or m) for an action in [-1, 1]^30."""
+        return self._ctrl_low + (np.clip(action, -1.0, 1.0) + 1.0) * self._ctrl_half_span
+
+    def action_from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+        """The action in [-1, 1]^30 that sets actuator targets ``ctrl`` (rad or m)."""
+        return np.clip(2.0 * (ctrl - self._ctrl_low) / (self._ctrl_high - self._ctrl_low) - 1.0, -1.0, 1.0)
+
+    def _update_quantities(self, physics) -> None:
+        data = physics.data.ptr  # the raw MjData: attribute access through composer's proxy costs per call
+        ncon = data.ncon
+        if ncon:
+            cats = self._geom_category[data.contact.geom[:ncon]]
+            seen = _PAIR_FLAGS[cats[:, 0], cats[:, 1]].any(axis=0)
+            hand_object, object_table, hand_table = bool(seen[0]), bool(seen[1]), bool(seen[2])
+        else:
+            hand_object = object_table = hand_table = False
+        grasped = hand_object and not object_table
+        touch = data.sensordata[self._touch_adr] > self._config.touch_threshold
+        body = self._object_body_id
+        xpos = data.xpos[body].copy()
+        aff_points = xpos + self._objects.affordance_points_local() @ data.xmat[body].reshape(3, 3).T
+        hand_points = data.site_xpos[self._hand_point_ids]
+        offsets = hand_points[:, None, :] - aff_points[None, :, :]
+        self._quantities = StepQuantities(
+            object_name=self._objects.active_asset.name,
+            grasped=grasped,
+            lifted=grasped and not hand_table,
+            hand_object_contact=hand_object,
+            object_table_contact=object_table,
+            hand_table_contact=hand_table,
+            touch=touch,
+            touch_fraction=float(np.count_nonzero(touch)) / touch.size,
+            hand_points=hand_points,
+            aff_points=aff_points,
+            hand_aff_dist=np.sqrt(np.einsum("ijk,ijk->ij", offsets, offsets)),
+            object_pos=xpos,
+            object_quat=data.xquat[body].copy(),
+            object_com=data.xipos[body].copy(),
+            joint_pos=data.qpos[self._qpos_adr],
+            joint_vel=data.qvel[self._qvel_adr],
+        )
+        if self._vision is not None:
+            self._vision.update(physics, aff_points)
