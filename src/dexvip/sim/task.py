@@ -53,7 +53,7 @@ class TaskConfig:
     max_initial_penetration: float
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)
 class StepQuantities:
     """What the world tells rewards and metrics at one control step (world frame, metres)."""
 
@@ -173,6 +173,7 @@ class GraspTask(composer.Task):
             self._vision.after_compile(physics)
         # The observation spec is read right after compilation, before any episode.
         self._geom_category[self._objects.geom_ids(physics)] = _OBJECT
+        self._cache_active_object()
         self._episode_yaw = 0.0
         self._update_quantities(physics)
 
@@ -194,6 +195,7 @@ class GraspTask(composer.Task):
         self._objects.activate(physics, index)
         self._geom_category[self._object_geom_ids] = _OTHER
         self._geom_category[self._objects.geom_ids(physics)] = _OBJECT
+        self._cache_active_object()
         physics.data.qpos[self._qpos_adr] = self._initial_pose
         physics.data.qvel[self._qvel_adr] = 0.0
         physics.data.ctrl[self._actuator_ids] = self._initial_pose
@@ -250,6 +252,10 @@ class GraspTask(composer.Task):
         """The action in [-1, 1]^30 that sets actuator targets ``ctrl`` (rad or m)."""
         return np.clip(2.0 * (ctrl - self._ctrl_low) / (self._ctrl_high - self._ctrl_low) - 1.0, -1.0, 1.0)
 
+    def _cache_active_object(self) -> None:
+        self._object_name = self._objects.active_asset.name
+        self._aff_local = self._objects.affordance_points_local()
+
     def _update_quantities(self, physics) -> None:
         data = physics.data.ptr  # the raw MjData: attribute access through composer's proxy costs per call
         ncon = data.ncon
@@ -263,11 +269,11 @@ class GraspTask(composer.Task):
         touch = data.sensordata[self._touch_adr] > self._config.touch_threshold
         body = self._object_body_id
         xpos = data.xpos[body].copy()
-        aff_points = xpos + self._objects.affordance_points_local() @ data.xmat[body].reshape(3, 3).T
+        aff_points = xpos + self._aff_local @ data.xmat[body].reshape(3, 3).T
         hand_points = data.site_xpos[self._hand_point_ids]
         offsets = hand_points[:, None, :] - aff_points[None, :, :]
         self._quantities = StepQuantities(
-            object_name=self._objects.active_asset.name,
+            object_name=self._object_name,
             grasped=grasped,
             lifted=grasped and not hand_table,
             hand_object_contact=hand_object,

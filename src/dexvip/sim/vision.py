@@ -65,7 +65,8 @@ class EgocentricVision:
             mujoco.mjr_render(self._viewport, self._scene, con)
             mujoco.mjr_readPixels(self._rgb_buffer, self._depth_buffer, self._viewport, con)
 
-        context.gl.make_current().call(render)
+        with context.gl.make_current() as gl:
+            gl.call(render)
         # OpenGL rows run bottom-up; the non-linear depth buffer maps to metres by the near/far planes.
         self.rgb = np.ascontiguousarray(self._rgb_buffer[::-1].transpose(2, 0, 1))
         buffer = self._depth_buffer[::-1]

@@ -1,0 +1,22 @@
+# Actor-critic (paper Sec. 3.1, 4) and PPO (paper; GRAFF's training scripts).
+model:
+  cnn_channels: [32, 64, 32]
+  cnn_kernels: [8, 4, 3]
+  cnn_strides: [4, 2, 1]
+  visual_embedding: 512
+  motor_hidden: [512, 512]
+  head_hidden: []
+  # The paper's policy: a unit-variance Gaussian with a learned mean.
+  learned_std: false
+  init_std: 1.0
+ppo:
+  gamma: 0.99
+  lmbda: 0.95
+  clip_epsilon: 0.2
+  epochs: 4
+  minibatches: 4
+  lr: 5.0e-5
+  entropy_coeff: 0.001
+  critic_coeff: 0.5
+  max_grad_norm: 0.5
+  normalize_advantage: true

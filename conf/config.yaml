@@ -1,0 +1,33 @@
+# dexvip's root config. Each group is a folder here; pick an option with `group=option` on the command line.
+defaults:
+  - base_config
+  - env: adroit_table
+  - obs: state
+  - objects: quick
+  - noise: none
+  - reward: full
+  # After the groups it sets: a method chooses the reward unless the command line does.
+  - method: dexvip
+  - agent: ppo
+  - collector: cpu
+  - logger: csv
+  - priors: bundled
+  - eval: paper
+  - experiment: quickstart
+  - _self_
+
+seed: 0
+device: cpu
+resume: false
+# Collected frames between periodic checkpoints.
+checkpoint_interval: 100000
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: outputs/sweeps/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    # The job number, not a time or id: a requeued job resumes in its own folder.
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

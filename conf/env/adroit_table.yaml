@@ -1,0 +1,29 @@
+# The grasping world (paper Sec. 3.1, Supp. E, F): 200 control steps at 100 Hz, 2 ms physics (5 substeps).
+episode_steps: 200
+control_timestep: 0.01
+physics_timestep: 0.002
+# The object is rotated about z by a yaw drawn uniformly in this range (degrees) at every reset.
+yaw_range_deg: [0.0, 180.0]
+# Table centre (m, world x/y); the object rests on the table top (z = 0) with this gap (m).
+object_position: [0.0, 0.0]
+drop_height: 0.0005
+# A touch sensor is active above this normal force (N).
+touch_threshold: 0.0
+# An object starting deeper than this (m) inside the table is an error in its model.
+max_initial_penetration: 0.002
+# null: all joints at 0 (clipped to range), the open hand above the table.
+initial_hand_pose: null
+# Egocentric camera on the forearm (forearm frame, m), pitched down at the palm's workspace.
+camera_pos: [0.0, 0.2, 0.25]
+camera_pitch_deg: 45.0
+camera_fovy_deg: 70.0
+affordance_splat_radius: 1
+physics:
+  # Supp. Table E (from DAPG): sliding, torsional, rolling friction on hand, object and table.
+  friction: [1.0, 0.5, 0.01]
+  wrist_damping: 0.5
+  finger_damping: 0.05
+  object_rotational_damping: 0.1
+  object_mass: 1.0
+  # GRAFF's ContactDB objects use condim 4 (sliding + torsional friction).
+  object_condim: 4

@@ -1,0 +1,14 @@
+# The paper's protocol (Sec. 4, Supp. E.2, G).
+episodes_per_object: 100
+# Success: grasped at every one of the last 50 of 200 steps.
+success_window: 50
+# Stability: 1 N on the object in each of six directions, 50 steps each, while the policy acts.
+perturbation_force: 1.0
+perturbation_steps: 50
+# Functionality: mean distance (m) from the hand points to their nearest ground-truth affordance point.
+functionality_threshold: 0.03
+# Posture: 100 * max(0, 1 - mean |joint error| / scale); 0 at this mean error (degrees) or more.
+posture_scale_deg: 45.0
+workers: 1
+after_training: true
+after_training_episodes_per_object: 4

@@ -1,0 +1,11 @@
+# @package _global_
+# The paper's setting: all 27 objects, visual observations, 150M frames, 16 workers (a cluster job).
+defaults:
+  - override /objects: all
+  - override /obs: visual
+
+collector:
+  total_frames: 150000000
+  frames_per_batch: 64000
+  workers: 16
+checkpoint_interval: 1000000

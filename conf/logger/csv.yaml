@@ -1,0 +1,4 @@
+backend: csv
+project: dexvip
+wandb_mode: offline
+progress_bar: true

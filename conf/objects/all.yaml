@@ -1,0 +1,2 @@
+# Objects of the library's 'all' set (dexvip.sim.objects.object_set).
+set: all

@@ -1,0 +1,192 @@
+"""The DexVIP actor-critic (paper Sec. 3.1 and Sec. 4, "Implementation details").
+
+A shared encoder turns an observation into an ``"embedding"``:
+
+- visual encoder f_V: a CNN over rgb (uint8, scaled to [0, 1]), depth (m) and the affordance map stacked on
+  channels (5 channels), three conv layers (paper: kernel sizes [8, 4, 3]) with ReLU, flattened, then a linear
+  bottleneck (paper: 512-D) with ReLU;
+- motor encoder f_M: an MLP (paper: [512, 512]) with ReLU over concat(joint_pos, joint_vel, hand_aff_dist, touch).
+
+For ``obs="visual"`` the embedding is concat(f_V, f_M); for ``obs="state"`` f_V is dropped and the embedding is
+f_M. The same encoder module (same parameters) sits in front of both heads, as in the paper ("concatenated
+and fed to the actor and critic networks"):
+
+- actor: linear head -> 30-D mean (no tanh), Gaussian with a state-independent standard deviation, fixed at
+  ``init_std`` (paper: unit variance) or learned (``learned_std``, exp-parametrised log-std);
+- critic: linear head -> ``"state_value"``.
+
+Action bounds: the policy samples an unsquashed Gaussian (the paper's unit-variance Gaussian), so samples
+leave [-1, 1]. The sampled action is stored as is (its log-probability stays exact for PPO) and the env clips
+it to [-1, 1] before actuation (``ActuationNoise`` clips; without actuation noise the env must clip, e.g.
+``ClipTransform(in_keys_inv=["action"], out_keys_inv=["action"], low=-1, high=1)``). The deterministic
+(evaluation) action is the mean.
+
+Inputs are used as the env delivers them (normalised by the env's ``VecNormV2``); only rgb is scaled here.
+All modules accept any leading batch dimensions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch
+from tensordict.nn import AddStateIndependentNormalScale, InteractionType, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
+
+OBS_TYPES = ("state", "visual")
+# Observation layout of the env (see the design notes): key -> size of its last dimension.
+MOTOR_INPUTS = {"joint_pos": 30, "joint_vel": 30, "hand_aff_dist": 200, "touch": 21}
+# Image keys -> channels, stacked in this order.
+VISUAL_INPUTS = {"rgb": 3, "depth": 1, "aff_map": 1}
+
+# Orthogonal gains of the heads: a near-zero initial mean, a unit-scale initial value.
+ACTOR_HEAD_GAIN = 0.01
+CRITIC_HEAD_GAIN = 1.0
+
+
+class ModelConfigError(ValueError):
+    """A model configuration value is invalid."""
+
+
+def conv_output_size(size: int, kernels: list[int], strides: list[int]) -> int:
+    """Spatial size after unpadded convolutions of the given kernel sizes and strides."""
+    for kernel, stride in zip(kernels, strides, strict=True):
+        size = (size - kernel) // stride + 1
+    return size
+
+
+class VisualEncoder(nn.Module):
+    """f_V: CNN over (rgb / 255, depth, aff_map) stacked on channels -> ReLU(linear bottleneck).
+
+    Args:
+        channels, kernels, strides: one entry per conv layer (unpadded, each followed by ReLU).
+        embedding_dim: size of the bottleneck.
+        image_size: height and width of the square input images (pixels).
+    """
+
+    def __init__(self, channels: list[int], kernels: list[int], strides: list[int], embedding_dim: int, image_size: int):
+        super().__init__()
+        if not len(channels) == len(kernels) == len(strides):
+            raise ModelConfigError(
+                f"model.cnn_channels, cnn_kernels and cnn_strides differ in length: {channels}, {kernels}, {strides}"
+            )
+        out_size = conv_output_size(image_size, kernels, strides)
+        if out_size < 1:
+            raise ModelConfigError(f"image_size {image_size} is too small for CNN kernels {kernels} strides {strides}")
+        layers: list[nn.Module] = []
+        in_channels = sum(VISUAL_INPUTS.values())
+        for out_channels, kernel, stride in zip(channels, kernels, strides, strict=True):
+            layers += [nn.Conv2d(in_channels, out_channels, kernel, stride), nn.ReLU()]
+            in_channels = out_channels
+        self.image_size = image_size
+        self.conv = nn.Sequential(*layers)
+        self.bottleneck = nn.Sequential(nn.Linear(in_channels * out_size * out_size, embedding_dim), nn.ReLU())
+
+    def forward(self, rgb: torch.Tensor, depth: torch.Tensor, aff_map: torch.Tensor) -> torch.Tensor:
+        images = torch.cat([rgb.float() / 255.0, depth, aff_map], dim=-3)
+        batch_shape = images.shape[:-3]
+        features = self.conv(images.reshape(-1, *images.shape[-3:])).flatten(1)
+        return self.bottleneck(features).reshape(*batch_shape, -1)
+
+
+class MotorEncoder(nn.Module):
+    """f_M: MLP with ReLU after every layer over concat(joint_pos, joint_vel, hand_aff_dist, touch)."""
+
+    def __init__(self, hidden: list[int]):
+        super().__init__()
+        if not hidden:
+            raise ModelConfigError("model.motor_hidden must list at least one layer size")
+        layers: list[nn.Module] = []
+        in_features = sum(MOTOR_INPUTS.values())
+        for out_features in hidden:
+            layers += [nn.Linear(in_features, out_features), nn.ReLU()]
+            in_features = out_features
+        self.mlp = nn.Sequential(*layers)
+
+    def forward(self, *motor_inputs: torch.Tensor) -> torch.Tensor:
+        return self.mlp(torch.cat(motor_inputs, dim=-1))
+
+
+class Concat(nn.Module):
+    """Concatenates its inputs on the last dimension."""
+
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        return torch.cat(inputs, dim=-1)
+
+
+def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictSequential, int]:
+    """The shared encoder, writing ``"embedding"``, and the embedding size.
+
+    ``model_cfg`` fields: ``motor_hidden``; for ``obs="visual"`` also ``cnn_channels``, ``cnn_kernels``,
+    ``cnn_strides`` and ``embedding_dim`` (the f_V bottleneck).
+    """
+    if obs not in OBS_TYPES:
+        raise ModelConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
+    motor = MotorEncoder(list(model_cfg.motor_hidden))
+    motor_dim = model_cfg.motor_hidden[-1]
+    if obs == "state":
+        return TensorDictSequential(TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["embedding"])), motor_dim
+    visual = VisualEncoder(
+        list(model_cfg.cnn_channels),
+        list(model_cfg.cnn_kernels),
+        list(model_cfg.cnn_strides),
+        model_cfg.embedding_dim,
+        image_size,
+    )
+    encoder = TensorDictSequential(
+        TensorDictModule(visual, in_keys=list(VISUAL_INPUTS), out_keys=["visual_embedding"]),
+        TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["motor_embedding"]),
+        TensorDictModule(Concat(), in_keys=["visual_embedding", "motor_embedding"], out_keys=["embedding"]),
+    )
+    return encoder, model_cfg.embedding_dim + motor_dim
+
+
+def _orthogonal_linear(in_features: int, out_features: int, gain: float) -> nn.Linear:
+    layer = nn.Linear(in_features, out_features)
+    nn.init.orthogonal_(layer.weight, gain=gain)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
+def make_actor_critic(
+    model_cfg: Any, obs: str, action_dim: int = 30, image_size: int = 64
+) -> tuple[ProbabilisticActor, TensorDictSequential]:
+    """The actor and the critic, sharing one encoder (same module, same parameters).
+
+    ``model_cfg`` fields: those of :func:`make_encoder`, plus ``learned_std`` (bool) and ``init_std`` (> 0,
+    the policy's standard deviation, fixed or initial).
+
+    The actor reads the observation keys and writes ``"loc"``, ``"scale"``, ``"action"`` (unsquashed Gaussian
+    sample; the mean in deterministic mode) and ``"action_log_prob"``. The critic writes ``"state_value"``.
+    Intermediate embeddings are not written to the caller's data.
+    """
+    if not model_cfg.init_std > 0:
+        raise ModelConfigError(f"model.init_std must be > 0, got {model_cfg.init_std}")
+    encoder, embedding_dim = make_encoder(model_cfg, obs, image_size)
+    actor_head = TensorDictModule(
+        nn.Sequential(
+            _orthogonal_linear(embedding_dim, action_dim, ACTOR_HEAD_GAIN),
+            AddStateIndependentNormalScale(
+                action_dim,
+                scale_mapping="exp",
+                make_param=bool(model_cfg.learned_std),
+                init_value=math.log(model_cfg.init_std),
+            ),
+        ),
+        in_keys=["embedding"],
+        out_keys=["loc", "scale"],
+    )
+    actor = ProbabilisticActor(
+        TensorDictSequential(encoder, actor_head, selected_out_keys=["loc", "scale"]),
+        in_keys=["loc", "scale"],
+        spec=Bounded(-1.0, 1.0, (action_dim,)),
+        distribution_class=IndependentNormal,
+        return_log_prob=True,
+        default_interaction_type=InteractionType.RANDOM,
+    )
+    value_head = ValueOperator(_orthogonal_linear(embedding_dim, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
+    critic = TensorDictSequential(encoder, value_head, selected_out_keys=["state_value"])
+    return actor, critic

@@ -1,0 +1,95 @@
+"""PPO for DexVIP: the clipped loss with GAE, and one update over a collected batch.
+
+The update follows TorchRL's reference PPO: at every epoch GAE is recomputed over the whole batch with the
+current critic (values of the same data improve from one epoch to the next), then the batch is flattened,
+shuffled and split into minibatches; each minibatch takes one Adam step on
+``loss_objective + loss_critic + loss_entropy`` after clipping the gradient norm.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.modules import ProbabilisticActor
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
+DIAGNOSTICS = ("entropy", "kl_approx", "clip_fraction", "explained_variance")
+
+
+class PPOConfigError(ValueError):
+    """A PPO setting is invalid."""
+
+
+def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: Any) -> tuple[ClipPPOLoss, GAE]:
+    """The clipped PPO loss and its GAE advantage module (the loss's value estimator).
+
+    ``ppo_cfg`` fields: ``gamma`` (0.99), ``lmbda`` (0.95), ``clip_epsilon`` (0.2), ``entropy_coeff`` (1e-3),
+    ``critic_coeff`` (0.5) and ``normalize_advantage`` (bool: standardise the advantage per minibatch).
+    The critic loss is the squared error to the GAE value target, times ``critic_coeff``.
+    """
+    loss = ClipPPOLoss(
+        actor,
+        critic,
+        clip_epsilon=ppo_cfg.clip_epsilon,
+        entropy_coeff=ppo_cfg.entropy_coeff,
+        critic_coeff=ppo_cfg.critic_coeff,
+        loss_critic_type="l2",
+        normalize_advantage=bool(ppo_cfg.normalize_advantage),
+    )
+    advantage = GAE(gamma=ppo_cfg.gamma, lmbda=ppo_cfg.lmbda, value_network=critic, average_gae=False)
+    loss.make_value_estimator(advantage)
+    return loss, advantage
+
+
+def ppo_update(
+    loss: ClipPPOLoss,
+    optimizer: torch.optim.Optimizer,
+    batch: TensorDictBase,
+    epochs: int,
+    minibatch_size: int,
+    max_grad_norm: float,
+) -> dict[str, float]:
+    """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over all minibatches.
+
+    ``batch`` is collector data with time as its last batch dimension (e.g. ``[envs, T]``), holding the
+    actor's ``action_log_prob`` and the ``"next"`` observations, rewards and done flags. GAE is recomputed
+    at each epoch with ``loss.value_estimator`` and writes ``advantage``, ``value_target`` and
+    ``state_value`` into ``batch``. Shuffling uses torch's global RNG.
+
+    Returned keys: ``loss_objective``, ``loss_critic``, ``loss_entropy``, ``loss_total`` (their sum, what is
+    minimised), ``entropy``, ``kl_approx``, ``clip_fraction``, ``explained_variance`` and ``grad_norm`` (the
+    norm before clipping).
+    """
+    frames = batch.numel()
+    if minibatch_size < 1 or frames % minibatch_size:
+        raise PPOConfigError(f"minibatch_size {minibatch_size} must divide the batch of {frames} frames")
+    if epochs < 1:
+        raise PPOConfigError(f"epochs must be >= 1, got {epochs}")
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    sums: dict[str, float] = defaultdict(float)
+    steps = 0
+    for _ in range(epochs):
+        with torch.no_grad():
+            loss.value_estimator(batch)
+        flat = batch.reshape(-1)
+        for index in torch.randperm(frames, device=flat.device).split(minibatch_size):
+            out = loss(flat[index])
+            total = sum(out[term] for term in LOSS_TERMS)
+            optimizer.zero_grad()
+            total.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, max_grad_norm)
+            optimizer.step()
+            for term in LOSS_TERMS:
+                sums[term] += out[term].item()
+            sums["loss_total"] += total.item()
+            for key in DIAGNOSTICS:
+                sums[key] += out[key].float().mean().item()
+            sums["grad_norm"] += grad_norm.item()
+            steps += 1
+    return {key: value / steps for key, value in sums.items()}

@@ -1,0 +1,200 @@
+"""Structured configs: the schema of every Hydra config group (the values live in ``conf/``).
+
+OmegaConf checks every override against these dataclasses, so a misspelt key or a value of the wrong
+type stops the run at start with one line naming the field. Defaults here are the schema's only; the
+paper's constants and the presets are written in the YAML files of ``conf/``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import field
+from typing import Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclasses.dataclass
+class PhysicsConfig:
+    """Supp. Table E: friction (sliding, torsional, rolling), damping (N m s / rad), object mass (kg)."""
+
+    friction: list[float] = MISSING
+    wrist_damping: float = MISSING
+    finger_damping: float = MISSING
+    object_rotational_damping: float = MISSING
+    object_mass: float = MISSING
+    object_condim: int = MISSING
+
+
+@dataclasses.dataclass
+class EnvConfig:
+    """The grasping world: timing (s), episode length (control steps), placement, camera (forearm frame, m)."""
+
+    episode_steps: int = MISSING
+    control_timestep: float = MISSING
+    physics_timestep: float = MISSING
+    yaw_range_deg: list[float] = MISSING
+    object_position: list[float] = MISSING
+    drop_height: float = MISSING
+    touch_threshold: float = MISSING
+    max_initial_penetration: float = MISSING
+    initial_hand_pose: Optional[list[float]] = None
+    camera_pos: list[float] = MISSING
+    camera_pitch_deg: float = MISSING
+    camera_fovy_deg: float = MISSING
+    affordance_splat_radius: int = MISSING
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+
+
+@dataclasses.dataclass
+class ObsConfig:
+    """``state``: motor stream only; ``visual``: the paper's RGB + depth + affordance map as well."""
+
+    name: str = MISSING
+    visual: bool = MISSING
+    image_size: int = MISSING
+
+
+@dataclasses.dataclass
+class ObjectsConfig:
+    """Which objects to train on: a named set of the library, plus user folders and mesh files."""
+
+    set: Optional[str] = None
+    names: list[str] = field(default_factory=list)
+    contactdb_dirs: list[str] = field(default_factory=list)
+    mesh_files: list[str] = field(default_factory=list)
+
+
+@dataclasses.dataclass
+class NoiseConfig:
+    """Supp. A noise models; 0 disables a source. Stds in the observation's units (rad, rad/s, m), the
+    action's in action units ([-1, 1]); pixel amplitude in intensity levels."""
+
+    name: str = MISSING
+    proprio_std: float = 0.0
+    action_std: float = 0.0
+    pixel_amplitude: int = 0
+    tracking_std: float = 0.0
+    freeze_frames: int = 0
+    freeze_prob: float = 0.0
+
+
+@dataclasses.dataclass
+class RewardConfig:
+    """Weights of the reward terms (Eq. 1 and Supp. B) and their parameters."""
+
+    name: str = MISSING
+    succ: float = 0.0
+    aff: float = 0.0
+    pose: float = 0.0
+    touch: float = 0.0
+    com: float = 0.0
+    aff_threshold: float = 0.0
+    touch_fraction_threshold: float = 0.3
+    pose_weights: dict[str, float] = field(default_factory=dict)
+
+
+@dataclasses.dataclass
+class MethodConfig:
+    name: str = MISSING
+    description: str = ""
+    bc_weight_initial: float = 0.0
+    bc_weight_decay: float = 1.0
+    demos: Optional[str] = None
+
+
+@dataclasses.dataclass
+class ModelConfig:
+    """Actor-critic sizes (paper Sec. 4 implementation details)."""
+
+    cnn_channels: list[int] = MISSING
+    cnn_kernels: list[int] = MISSING
+    cnn_strides: list[int] = MISSING
+    visual_embedding: int = MISSING
+    motor_hidden: list[int] = MISSING
+    head_hidden: list[int] = field(default_factory=list)
+    learned_std: bool = MISSING
+    init_std: float = MISSING
+
+
+@dataclasses.dataclass
+class PPOConfig:
+    gamma: float = MISSING
+    lmbda: float = MISSING
+    clip_epsilon: float = MISSING
+    epochs: int = MISSING
+    minibatches: int = MISSING
+    lr: float = MISSING
+    entropy_coeff: float = MISSING
+    critic_coeff: float = MISSING
+    max_grad_norm: float = MISSING
+    normalize_advantage: bool = True
+
+
+@dataclasses.dataclass
+class AgentConfig:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+
+@dataclasses.dataclass
+class CollectorConfig:
+    """Frames are environment steps summed over workers."""
+
+    total_frames: int = MISSING
+    frames_per_batch: int = MISSING
+    workers: int = MISSING
+    normalize_observations: bool = True
+
+
+@dataclasses.dataclass
+class LoggerConfig:
+    backend: str = MISSING
+    project: str = "dexvip"
+    wandb_mode: str = "offline"
+    progress_bar: bool = True
+
+
+@dataclasses.dataclass
+class PriorsConfig:
+    path: Optional[str] = None
+
+
+@dataclasses.dataclass
+class EvalConfig:
+    """The evaluation protocol (Sec. 4, Supp. E.2, G)."""
+
+    episodes_per_object: int = MISSING
+    success_window: int = MISSING
+    perturbation_force: float = MISSING
+    perturbation_steps: int = MISSING
+    functionality_threshold: float = MISSING
+    posture_scale_deg: float = MISSING
+    workers: int = 1
+    after_training: bool = True
+    after_training_episodes_per_object: int = 4
+
+
+@dataclasses.dataclass
+class Config:
+    seed: int = 0
+    device: str = "cpu"
+    resume: bool = False
+    checkpoint_interval: int = MISSING
+    env: EnvConfig = field(default_factory=EnvConfig)
+    obs: ObsConfig = field(default_factory=ObsConfig)
+    objects: ObjectsConfig = field(default_factory=ObjectsConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    method: MethodConfig = field(default_factory=MethodConfig)
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    collector: CollectorConfig = field(default_factory=CollectorConfig)
+    logger: LoggerConfig = field(default_factory=LoggerConfig)
+    priors: PriorsConfig = field(default_factory=PriorsConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+
+def register_configs() -> None:
+    """Register the schema so ``conf/config.yaml`` can extend it (``defaults: [base_config, ...]``)."""
+    ConfigStore.instance().store(name="base_config", node=Config)
