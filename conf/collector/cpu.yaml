@@ -1,5 +1,8 @@
-# Frames are environment steps summed over workers.
+# Frames are environment steps summed over all worlds: workers processes x worlds_per_worker worlds.
+# frames_per_batch / (workers * worlds_per_worker) steps per world per batch: a multiple of the episode
+# length keeps episodes whole within a batch.
 total_frames: 1000000
 frames_per_batch: 4000
 workers: 2
+worlds_per_worker: 10
 normalize_observations: true

@@ -8,4 +8,5 @@ collector:
   total_frames: 150000000
   frames_per_batch: 64000
   workers: 16
+  worlds_per_worker: 4
 checkpoint_interval: 1000000

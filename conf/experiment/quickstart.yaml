@@ -9,3 +9,4 @@ collector:
   total_frames: 1000000
   frames_per_batch: 4000
   workers: 2
+  worlds_per_worker: 10

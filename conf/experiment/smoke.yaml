@@ -10,6 +10,7 @@ collector:
   total_frames: 400
   frames_per_batch: 200
   workers: 1
+  worlds_per_worker: 2
 agent:
   model:
     motor_hidden: [64, 64]

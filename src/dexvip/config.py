@@ -140,11 +140,13 @@ class AgentConfig:
 
 @dataclasses.dataclass
 class CollectorConfig:
-    """Frames are environment steps summed over workers."""
+    """Frames are environment steps summed over all worlds. ``workers`` processes each step
+    ``worlds_per_worker`` worlds in turn (one TorchRL step for all of them)."""
 
     total_frames: int = MISSING
     frames_per_batch: int = MISSING
     workers: int = MISSING
+    worlds_per_worker: int = MISSING
     normalize_observations: bool = True
 
 

@@ -11,9 +11,12 @@ For ``obs="visual"`` the embedding is concat(f_V, f_M); for ``obs="state"`` f_V 
 f_M. The same encoder module (same parameters) sits in front of both heads, as in the paper ("concatenated
 and fed to the actor and critic networks"):
 
-- actor: linear head -> 30-D mean (no tanh), Gaussian with a state-independent standard deviation, fixed at
+- actor: head -> 30-D mean (no tanh), Gaussian with a state-independent standard deviation, fixed at
   ``init_std`` (paper: unit variance) or learned (``learned_std``, exp-parametrised log-std);
-- critic: linear head -> ``"state_value"``.
+- critic: head -> ``"state_value"``.
+
+Each head is its own MLP with ``head_hidden`` ReLU layers (none, the default: a linear layer); its last layer
+is orthogonally initialised with a small gain for the mean (near-zero initial mean) and unit gain for the value.
 
 Action bounds: the policy samples an unsquashed Gaussian (the paper's unit-variance Gaussian), so samples
 leave [-1, 1]. The sampled action is stored as is (its log-probability stays exact for PPO) and the env clips
@@ -67,7 +70,9 @@ class VisualEncoder(nn.Module):
         image_size: height and width of the square input images (pixels).
     """
 
-    def __init__(self, channels: list[int], kernels: list[int], strides: list[int], embedding_dim: int, image_size: int):
+    def __init__(
+        self, channels: list[int], kernels: list[int], strides: list[int], embedding_dim: int, image_size: int
+    ):
         super().__init__()
         if not len(channels) == len(kernels) == len(strides):
             raise ModelConfigError(
@@ -87,6 +92,11 @@ class VisualEncoder(nn.Module):
 
     def forward(self, rgb: torch.Tensor, depth: torch.Tensor, aff_map: torch.Tensor) -> torch.Tensor:
         images = torch.cat([rgb.float() / 255.0, depth, aff_map], dim=-3)
+        if images.shape[-2:] != (self.image_size, self.image_size):
+            raise ModelConfigError(
+                f"the visual encoder was built for {self.image_size}x{self.image_size} images, "
+                f"got {tuple(images.shape[-2:])}: set image_size to the env's camera size"
+            )
         batch_shape = images.shape[:-3]
         features = self.conv(images.reshape(-1, *images.shape[-3:])).flatten(1)
         return self.bottleneck(features).reshape(*batch_shape, -1)
@@ -121,19 +131,20 @@ def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictS
     """The shared encoder, writing ``"embedding"``, and the embedding size.
 
     ``model_cfg`` fields: ``motor_hidden``; for ``obs="visual"`` also ``cnn_channels``, ``cnn_kernels``,
-    ``cnn_strides`` and ``embedding_dim`` (the f_V bottleneck).
+    ``cnn_strides`` and ``visual_embedding`` (the f_V bottleneck size).
     """
     if obs not in OBS_TYPES:
         raise ModelConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
     motor = MotorEncoder(list(model_cfg.motor_hidden))
     motor_dim = model_cfg.motor_hidden[-1]
     if obs == "state":
-        return TensorDictSequential(TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["embedding"])), motor_dim
+        encoder = TensorDictSequential(TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["embedding"]))
+        return encoder, motor_dim
     visual = VisualEncoder(
         list(model_cfg.cnn_channels),
         list(model_cfg.cnn_kernels),
         list(model_cfg.cnn_strides),
-        model_cfg.embedding_dim,
+        model_cfg.visual_embedding,
         image_size,
     )
     encoder = TensorDictSequential(
@@ -141,14 +152,19 @@ def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictS
         TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["motor_embedding"]),
         TensorDictModule(Concat(), in_keys=["visual_embedding", "motor_embedding"], out_keys=["embedding"]),
     )
-    return encoder, model_cfg.embedding_dim + motor_dim
+    return encoder, model_cfg.visual_embedding + motor_dim
 
 
-def _orthogonal_linear(in_features: int, out_features: int, gain: float) -> nn.Linear:
-    layer = nn.Linear(in_features, out_features)
-    nn.init.orthogonal_(layer.weight, gain=gain)
-    nn.init.zeros_(layer.bias)
-    return layer
+def make_head(in_features: int, hidden: list[int], out_features: int, gain: float) -> nn.Sequential:
+    """MLP with ReLU after each ``hidden`` layer and a linear output layer, orthogonally initialised with ``gain``."""
+    layers: list[nn.Module] = []
+    for size in hidden:
+        layers += [nn.Linear(in_features, size), nn.ReLU()]
+        in_features = size
+    output = nn.Linear(in_features, out_features)
+    nn.init.orthogonal_(output.weight, gain=gain)
+    nn.init.zeros_(output.bias)
+    return nn.Sequential(*layers, output)
 
 
 def make_actor_critic(
@@ -156,8 +172,9 @@ def make_actor_critic(
 ) -> tuple[ProbabilisticActor, TensorDictSequential]:
     """The actor and the critic, sharing one encoder (same module, same parameters).
 
-    ``model_cfg`` fields: those of :func:`make_encoder`, plus ``learned_std`` (bool) and ``init_std`` (> 0,
-    the policy's standard deviation, fixed or initial).
+    ``model_cfg`` fields: those of :func:`make_encoder`, plus ``head_hidden`` (hidden layer sizes of each
+    head, may be empty), ``learned_std`` (bool) and ``init_std`` (> 0, the policy's standard deviation, fixed
+    or initial).
 
     The actor reads the observation keys and writes ``"loc"``, ``"scale"``, ``"action"`` (unsquashed Gaussian
     sample; the mean in deterministic mode) and ``"action_log_prob"``. The critic writes ``"state_value"``.
@@ -166,9 +183,10 @@ def make_actor_critic(
     if not model_cfg.init_std > 0:
         raise ModelConfigError(f"model.init_std must be > 0, got {model_cfg.init_std}")
     encoder, embedding_dim = make_encoder(model_cfg, obs, image_size)
+    head_hidden = list(model_cfg.head_hidden)
     actor_head = TensorDictModule(
         nn.Sequential(
-            _orthogonal_linear(embedding_dim, action_dim, ACTOR_HEAD_GAIN),
+            make_head(embedding_dim, head_hidden, action_dim, ACTOR_HEAD_GAIN),
             AddStateIndependentNormalScale(
                 action_dim,
                 scale_mapping="exp",
@@ -187,6 +205,6 @@ def make_actor_critic(
         return_log_prob=True,
         default_interaction_type=InteractionType.RANDOM,
     )
-    value_head = ValueOperator(_orthogonal_linear(embedding_dim, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
+    value_head = ValueOperator(make_head(embedding_dim, head_hidden, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
     critic = TensorDictSequential(encoder, value_head, selected_out_keys=["state_value"])
     return actor, critic

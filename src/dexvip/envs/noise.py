@@ -11,9 +11,10 @@ One transform per noise source:
   failures that freeze them for a fixed number of frames; ``hand_aff_dist`` is recomputed from the noisy
   points so the noise reaches the policy's distance input.
 
-Randomness: every transform draws from torch's global RNG, so ``torch.manual_seed(s)`` before the env's first
-reset fixes all noise. TorchRL's ``ParallelEnv`` seeds each worker's global RNG in ``set_seed``, so batched
-workers draw different but reproducible noise.
+Randomness: every transform draws from torch's global RNG in the process it runs in, so the same
+``torch.manual_seed(s)`` before the env's first reset gives the same noise. On the outer env of a
+``ParallelEnv`` (as ``dexvip.envs.factory`` places them) that is the main process's RNG; inside workers,
+``ParallelEnv.set_seed`` seeds each worker's RNG.
 
 Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
 are in physical units (metres, radians, pixel levels, action units).
@@ -24,11 +25,12 @@ Noise presets (``conf/noise``); Supp. A gives the heavy values except the actuat
 field              light   heavy    note
 =================  ======  =======  ============================================================
 proprio_std        0.005   0.01     rad, rad/s (paper: 0.01)
-action_std         0.02    0.05     action units, actions in [-1, 1] (paper gives no value)
+action_std         0.025   0.05     action units, actions in [-1, 1] (paper gives no value)
 pixel_amplitude    2       5        pixel levels of 255 (paper: [-5, 5])
 tracking_std       0.005   0.01     m (paper: 1 cm)
-freeze_frames      10      20       control steps (paper: 20 frames)
-freeze_prob        0.005   0.01     per fresh step (paper: "random intervals"; heavy freezes ~17% of steps)
+freeze_frames      20      20       control steps (paper: 20 frames)
+freeze_prob        0.005   0.01     per fresh step (paper: "random intervals"); frozen share of steps
+                                    p F / (1 + p F): 9% light, 17% heavy
 =================  ======  =======  ============================================================
 """
 

@@ -1,0 +1,42 @@
+"""Reward terms and their construction from the ``reward`` config group."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from dexvip.rewards.terms import (
+    AffordanceReward,
+    ComReward,
+    PoseReward,
+    RewardFunction,
+    SuccessReward,
+    TouchReward,
+    chamfer_distance,
+)
+
+__all__ = [
+    "AffordanceReward", "ComReward", "PoseReward", "RewardFunction", "SuccessReward", "TouchReward",
+    "chamfer_distance", "make_reward_function",
+]
+
+
+def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
+    """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``).
+
+    ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
+    """
+    terms = [
+        (reward_cfg.succ, SuccessReward()),
+        (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold)),
+        (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
+        (reward_cfg.com, ComReward()),
+    ]
+    if reward_cfg.pose:
+        if target_pose is None:
+            raise ValueError("reward.pose is non-zero but no priors file is configured (priors.path)")
+        terms.append(
+            (reward_cfg.pose, PoseReward(target_pose, dict(reward_cfg.pose_weights), reward_cfg.touch_fraction_threshold))
+        )
+    return RewardFunction(terms)

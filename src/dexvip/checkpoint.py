@@ -1,0 +1,52 @@
+"""Checkpoints: one file holding everything a run needs to continue exactly, written atomically."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, torn, or does not fit the run that loads it."""
+
+
+def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> None:
+    """Write ``state`` to ``path`` through a temporary file in the same folder and a rename, so a crash
+    mid-write leaves the previous checkpoint intact."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    try:
+        torch.save({"version": CHECKPOINT_VERSION, **state}, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a checkpoint written by ``save_checkpoint``; one-line ``CheckpointError`` otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint not found: {path}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as error:  # torch raises many types for a torn or foreign file
+        raise CheckpointError(f"checkpoint {path} cannot be read ({type(error).__name__}): torn or not a dexvip checkpoint") from None
+    if not isinstance(state, dict) or state.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"checkpoint {path} is not a dexvip checkpoint of version {CHECKPOINT_VERSION}")
+    return state
+
+
+def check_compatible(state: dict[str, Any], obs: str, path: str | os.PathLike) -> None:
+    """Refuse a checkpoint trained with another observation setup than ``obs``."""
+    saved = state["config"]["obs"]["name"]
+    if saved != obs:
+        raise CheckpointError(f"checkpoint {path} was trained with obs={saved}, not obs={obs}")

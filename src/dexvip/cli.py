@@ -1,0 +1,34 @@
+"""Command-line conveniences shared by the Hydra entry points."""
+
+from __future__ import annotations
+
+import re
+import sys
+
+_RANGE = re.compile(r"^(?P<key>[\w.]*seed)=(?P<low>-?\d+)\.\.(?P<high>-?\d+)$")
+
+
+def expand_ranges(argv: list[str]) -> list[str]:
+    """Rewrite ``seed=a..b`` (inclusive) into Hydra's ``seed=a,a+1,...,b`` and switch on multirun.
+
+    ``-m seed=0,1,2,3`` and ``seed='range(0,4)'`` are Hydra's own and pass through unchanged.
+    """
+    out, expanded = [], False
+    for arg in argv:
+        match = _RANGE.match(arg)
+        if match:
+            low, high = int(match["low"]), int(match["high"])
+            if high < low:
+                raise SystemExit(f"error: {arg}: the range's end is below its start")
+            out.append(f"{match['key']}=" + ",".join(str(s) for s in range(low, high + 1)))
+            expanded = True
+        else:
+            out.append(arg)
+    if expanded and not ({"-m", "--multirun"} & set(out)):
+        out.insert(0, "--multirun")
+    return out
+
+
+def prepare_argv() -> None:
+    """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it."""
+    sys.argv[1:] = expand_ranges(sys.argv[1:])

@@ -1,0 +1,176 @@
+"""The grasping world as a TorchRL ``EnvBase``, batched over several worlds in one process.
+
+TorchRL's ``DMControlWrapper`` refuses composer environments and seeds a random state that composer does
+not use, so this is a small ``EnvBase`` of its own around ``dexvip.sim``'s composer environment. One
+instance steps ``N`` composer worlds in turn and returns one TensorDict of batch ``[N]``: TorchRL's
+per-step cost (TensorDict building, transforms, the policy's forward pass) is then paid once for ``N``
+worlds instead of once per world, which is most of the difference between ~300 and ~2000 frames/s on CPU.
+
+It outputs float32 observations, the reward of a ``RewardFunction`` with every term under
+``reward_terms``, and per-step flags (grasped, lifted, touch fraction, object index, divergence).
+Episodes end by the time limit (``truncated``) or a physics blow-up (NaN/inf or MuJoCo instability:
+``truncated`` too, flagged ``diverged``, reward 0), never by ``terminated``: grasping has no terminal state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from dexvip.rewards import RewardFunction
+
+STATE_KEYS = ("joint_pos", "joint_vel", "touch", "hand_points", "aff_points", "hand_aff_dist")
+VISUAL_KEYS = ("rgb", "depth", "aff_map")
+FLAG_KEYS = ("grasped", "lifted", "diverged")
+
+
+class GraspEnv(EnvBase):
+    """TorchRL view of ``N`` ``dexvip.sim.environment.GraspEnvironment`` worlds (batch size ``[N]``).
+
+    Reset accepts optional ``episode_object`` (int64 ``[N, 1]``, index into the object set; -1 samples) and
+    ``episode_yaw`` (float ``[N, 1]``, rad; NaN samples) entries: the evaluation protocol uses them.
+    Seeding world ``i`` with ``seed + i`` makes the batch reproducible and its worlds distinct.
+    """
+
+    batch_locked = True
+
+    def __init__(self, composer_envs: Sequence, reward_fn: RewardFunction, device: str | torch.device = "cpu"):
+        super().__init__(device=device, batch_size=torch.Size([len(composer_envs)]))
+        self._envs = list(composer_envs)
+        self._tasks = [e.task for e in self._envs]
+        self._reward_fn = reward_fn
+        task = self._tasks[0]
+        self._visual = task.config.visual
+        self._n_objects = len(task.objects.names)
+        self._term_names = reward_fn.term_names
+        n, size = len(self._envs), task.config.image_size
+        observation = {
+            "joint_pos": Unbounded((n, 30), dtype=torch.float32),
+            "joint_vel": Unbounded((n, 30), dtype=torch.float32),
+            "touch": Bounded(0.0, 1.0, (n, 21), dtype=torch.float32),
+            "hand_points": Unbounded((n, 10, 3), dtype=torch.float32),
+            "aff_points": Unbounded((n, 20, 3), dtype=torch.float32),
+            "hand_aff_dist": Unbounded((n, 200), dtype=torch.float32),
+            "touch_fraction": Bounded(0.0, 1.0, (n, 1), dtype=torch.float32),
+            "object_index": Categorical(self._n_objects, shape=(n, 1), dtype=torch.int64),
+            "episode_yaw_rad": Unbounded((n, 1), dtype=torch.float32),
+            "reward_terms": Composite(
+                {name: Unbounded((n, 1), dtype=torch.float32) for name in self._term_names}, shape=(n,)
+            ),
+            **{key: Binary(n=1, shape=(n, 1), dtype=torch.bool) for key in FLAG_KEYS},
+        }
+        if self._visual:
+            observation["rgb"] = Bounded(0, 255, (n, 3, size, size), dtype=torch.uint8)
+            observation["depth"] = Unbounded((n, 1, size, size), dtype=torch.float32)
+            observation["aff_map"] = Bounded(0.0, 1.0, (n, 1, size, size), dtype=torch.float32)
+        self.observation_spec = Composite(observation, shape=(n,))
+        self.action_spec = Bounded(-1.0, 1.0, (n, 30), dtype=torch.float32)
+        self.reward_spec = Unbounded((n, 1), dtype=torch.float32)
+        self.full_done_spec = Composite(
+            done=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            terminated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+            shape=(n,),
+        )
+        self._observations: list[dict] = [e.task.task_observables for e in self._envs]
+        self._last: list[dict | None] = [None] * n
+        self._last_terms = np.zeros((n, len(self._term_names)), np.float32)
+        self._diverged = np.zeros(n, bool)
+
+    @property
+    def composer_envs(self) -> list:
+        return self._envs
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        return self._tasks[0].objects.names
+
+    def _pack(self) -> dict:
+        """Stack the worlds' latest observations into tensors (one conversion per key, not per world)."""
+        last = self._last
+        keys = STATE_KEYS + (VISUAL_KEYS if self._visual else ())
+        out = {}
+        for key in keys:
+            stacked = np.stack([obs[key] for obs in last])
+            if key != "rgb":
+                stacked = np.nan_to_num(stacked.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+            out[key] = torch.from_numpy(stacked)
+        quantities = [t.quantities for t in self._tasks]
+        diverged = self._diverged
+        out["touch_fraction"] = torch.tensor([[q.touch_fraction] for q in quantities], dtype=torch.float32)
+        out["object_index"] = torch.tensor([[t.objects.active_index] for t in self._tasks], dtype=torch.int64)
+        out["episode_yaw_rad"] = torch.tensor([[t.episode_yaw] for t in self._tasks], dtype=torch.float32)
+        out["grasped"] = torch.tensor([[q.grasped and not d] for q, d in zip(quantities, diverged)])
+        out["lifted"] = torch.tensor([[q.lifted and not d] for q, d in zip(quantities, diverged)])
+        out["diverged"] = torch.from_numpy(diverged.copy()).unsqueeze(-1)
+        terms = torch.from_numpy(self._last_terms.copy())
+        out["reward_terms"] = TensorDict(
+            {name: terms[:, i : i + 1] for i, name in enumerate(self._term_names)}, batch_size=self.batch_size
+        )
+        return out
+
+    def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
+        n = len(self._envs)
+        mask = np.ones(n, bool)
+        objects = np.full(n, -1)
+        yaws = np.full(n, np.nan)
+        if tensordict is not None:
+            if "_reset" in tensordict.keys():
+                mask = tensordict["_reset"].reshape(n).numpy()
+            if "episode_object" in tensordict.keys():
+                objects = tensordict["episode_object"].reshape(n).numpy()
+            if "episode_yaw" in tensordict.keys():
+                yaws = tensordict["episode_yaw"].reshape(n).numpy()
+        for i in np.flatnonzero(mask):
+            task = self._tasks[i]
+            task.select_next_episode(int(objects[i]) if objects[i] >= 0 else None, None if np.isnan(yaws[i]) else float(yaws[i]))
+            self._last[i] = self._envs[i].reset().observation
+            task.select_next_episode(None, None)
+            self._last_terms[i] = 0.0
+            self._diverged[i] = False
+        out = self._pack()
+        false = torch.zeros(n, 1, dtype=torch.bool)
+        out.update(done=false, terminated=false.clone(), truncated=false.clone())
+        return TensorDict(out, batch_size=self.batch_size)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        actions = tensordict["action"].detach().cpu().numpy().astype(np.float64)
+        n = len(self._envs)
+        rewards = np.zeros(n, np.float32)
+        ended = np.zeros(n, bool)
+        for i, (env, task) in enumerate(zip(self._envs, self._tasks)):
+            timestep = env.step(actions[i])
+            observation = timestep.observation
+            diverged = bool(timestep.last() and timestep.discount == 0.0) or not all(
+                np.isfinite(observation[key]).all() for key in STATE_KEYS
+            )
+            if diverged:
+                self._last_terms[i] = 0.0
+                if not timestep.last():
+                    # Composer does not know the episode is over: its next step must start a new one.
+                    env._reset_next_step = True  # noqa: SLF001
+            else:
+                rewards[i], terms = self._reward_fn(task.quantities)
+                self._last_terms[i] = [terms[name] for name in self._term_names]
+            self._diverged[i] = diverged
+            self._last[i] = observation
+            ended[i] = timestep.last() or diverged
+        out = self._pack()
+        ended_t = torch.from_numpy(ended).unsqueeze(-1)
+        out.update(
+            reward=torch.from_numpy(rewards).unsqueeze(-1),
+            done=ended_t,
+            terminated=torch.zeros_like(ended_t),
+            truncated=ended_t.clone(),
+        )
+        return TensorDict(out, batch_size=self.batch_size)
+
+    def _set_seed(self, seed: int | None) -> None:
+        for i, env in enumerate(self._envs):
+            # Composer's hooks share this RandomState object: reseed it in place, do not replace it.
+            env.random_state.seed(None if seed is None else seed + i)

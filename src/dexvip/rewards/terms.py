@@ -1,0 +1,133 @@
+"""Reward terms of DexVIP and its baselines (paper Eq. 1, Sec. 4, Supp. B).
+
+Each term reads the task's per-step quantities (``dexvip.sim.task.StepQuantities``, world frame, metres,
+radians) and returns an unweighted value; ``RewardFunction`` weights and sums them. The entropy bonus of
+Eq. 1 is PPO's entropy coefficient (``agent.ppo.entropy_coeff``), not a term here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+
+import numpy as np
+
+from dexvip.sim import adroit_model
+from dexvip.sim.task import StepQuantities
+
+# The Adroit hand's joints by level of the kinematic tree, for R_pose's hierarchical weights (Supp. B).
+# The arm's six joints (its position and azimuth/elevation) are left out: they depend on where the
+# object stands and how the video was shot, not on the grasp.
+JOINT_LEVELS: Mapping[str, tuple[str, ...]] = {
+    "wrist": ("WRJ1", "WRJ0"),
+    "knuckle": ("FFJ3", "FFJ2", "MFJ3", "MFJ2", "RFJ3", "RFJ2", "LFJ4", "LFJ3", "LFJ2", "THJ4", "THJ3"),
+    "middle": ("FFJ1", "MFJ1", "RFJ1", "LFJ1", "THJ2", "THJ1"),
+    "distal": ("FFJ0", "MFJ0", "RFJ0", "LFJ0", "THJ0"),
+}
+
+
+def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Supp. Eq. 2: sum over ``a`` of the squared distance to the nearest point of ``b``, plus the same from
+    ``b`` to ``a`` (m^2). ``a`` (M, 3), ``b`` (N, 3)."""
+    offsets = a[:, None, :] - b[None, :, :]
+    squared = np.einsum("ijk,ijk->ij", offsets, offsets)
+    return float(squared.min(axis=1).sum() + squared.min(axis=0).sum())
+
+
+@dataclasses.dataclass(frozen=True)
+class SuccessReward:
+    """R_succ: +1 per step with hand–object contact and no object–table contact."""
+
+    name: str = "succ"
+
+    def __call__(self, q: StepQuantities) -> float:
+        return 1.0 if q.grasped else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class AffordanceReward:
+    """R_aff: minus the Chamfer distance (m^2) between the 10 hand points and the object's 20 affordance
+    points; 0 once the distance is below ``threshold`` (GRAFF's option; 0 disables it)."""
+
+    threshold: float
+    name: str = "aff"
+
+    def __call__(self, q: StepQuantities) -> float:
+        distance = chamfer_distance(q.hand_points, q.aff_points)
+        return 0.0 if distance < self.threshold else -distance
+
+
+@dataclasses.dataclass(frozen=True)
+class TouchReward:
+    """R_touch (the Touch baseline and the aff_touch ablation): +1 while at least ``fraction`` of the 21
+    touch sensors are active."""
+
+    fraction: float
+    name: str = "touch"
+
+    def __call__(self, q: StepQuantities) -> float:
+        return 1.0 if q.touch_fraction >= self.fraction else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class ComReward:
+    """R_com (the CoM baseline): minus the mean distance (m) from the 10 hand points to the object's centre
+    of mass."""
+
+    name: str = "com"
+
+    def __call__(self, q: StepQuantities) -> float:
+        return -float(np.linalg.norm(q.hand_points - q.object_com, axis=1).mean())
+
+
+class PoseReward:
+    """R_pose: minus the hierarchically weighted mean absolute joint-angle error (rad) between the hand and
+    the object's target pose from the priors, applied only while at least ``fraction`` of the touch sensors
+    are active (Supp. B); 0 otherwise.
+
+    ``level_weights`` maps the levels of ``JOINT_LEVELS`` to their γ (wrist 1.0, knuckle 0.75, middle 0.5,
+    distal 0.25 in the paper). The error is the γ-weighted sum divided by the sum of the weights, so the
+    value reads as an angle: -0.5 means half a radian off on (weighted) average.
+    """
+
+    name = "pose"
+
+    def __init__(self, target_pose: Callable[[str], np.ndarray], level_weights: Mapping[str, float], fraction: float):
+        unknown = set(level_weights) - set(JOINT_LEVELS)
+        if unknown:
+            raise ValueError(f"reward.pose_weights: unknown joint levels {sorted(unknown)}; known: {list(JOINT_LEVELS)}")
+        index = {name: i for i, name in enumerate(adroit_model.JOINTS)}
+        self._joint_ids = np.array([index[j] for level in level_weights for j in JOINT_LEVELS[level]])
+        weights = np.array([level_weights[level] for level in level_weights for _ in JOINT_LEVELS[level]], float)
+        self._weights = weights / weights.sum()
+        self._target_pose = target_pose
+        self._fraction = fraction
+        self._targets: dict[str, np.ndarray] = {}
+
+    def error(self, joint_pos: np.ndarray, object_name: str) -> float:
+        """The weighted mean absolute error (rad) of ``joint_pos`` (30,) against the object's target."""
+        target = self._targets.get(object_name)
+        if target is None:
+            target = self._targets[object_name] = np.asarray(self._target_pose(object_name), float)[self._joint_ids]
+        return float(self._weights @ np.abs(joint_pos[self._joint_ids] - target))
+
+    def __call__(self, q: StepQuantities) -> float:
+        if q.touch_fraction < self._fraction:
+            return 0.0
+        return -self.error(q.joint_pos, q.object_name)
+
+
+class RewardFunction:
+    """Weighted sum of reward terms; ``__call__`` returns the total and every term's unweighted value."""
+
+    def __init__(self, weighted_terms: list[tuple[float, Callable[[StepQuantities], float]]]):
+        self._terms = [(float(w), term) for w, term in weighted_terms if w != 0.0]
+
+    @property
+    def term_names(self) -> tuple[str, ...]:
+        return tuple(term.name for _, term in self._terms)
+
+    def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
+        values = {term.name: term(q) for _, term in self._terms}
+        total = sum(w * values[term.name] for w, term in self._terms)
+        return float(total), values

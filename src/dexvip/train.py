@@ -1,0 +1,263 @@
+"""Train a grasping policy with PPO: ``python -m dexvip.train [overrides]``.
+
+Every component is a Hydra config group (``conf/``). The loop follows TorchRL's PPO recipe: a collector
+gathers ``frames_per_batch`` frames from ``workers`` environment processes, GAE computes advantages, and
+``epochs`` passes of minibatch ``ClipPPOLoss`` update the actor-critic.
+
+Exact resume: each iteration ``k`` starts from fresh episodes (``reset_at_each_iter``) with the environments
+and torch reseeded from ``(seed, k)``, and the checkpoint holds the model, optimiser, normaliser
+statistics, frame and iteration counters and RNG states; so a resumed run collects the same next batch as
+an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; worker processes inherit it
+
+import json
+import logging
+import random
+import signal
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from dexvip import paths
+from dexvip.agents.models import make_actor_critic
+from dexvip.agents.ppo import make_ppo_loss, ppo_update
+from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
+from dexvip.cli import prepare_argv
+from dexvip.config import register_configs
+from dexvip.envs.factory import make_env
+from dexvip.episodes import episode_stats
+from dexvip.logs import MetricsLog
+
+log = logging.getLogger("dexvip.train")
+
+CHECKPOINT_NAME = "checkpoints/last.pt"
+
+
+def iteration_seed(seed: int, iteration: int) -> int:
+    """The seed of iteration ``iteration`` of a run with seed ``seed`` (distinct across both)."""
+    return (seed * 1_000_003 + iteration * 7_919) % (2**31 - 1)
+
+
+class Trainer:
+    """Owns the env, actor-critic, loss, optimiser and logs of one run directory."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path):
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.checkpoint_path = run_dir / CHECKPOINT_NAME
+        collector = cfg.collector
+        worlds = collector.workers * collector.worlds_per_worker
+        if collector.frames_per_batch % worlds:
+            raise SystemExit(
+                f"collector.frames_per_batch={collector.frames_per_batch} must be a multiple of "
+                f"collector.workers * collector.worlds_per_worker = {worlds}"
+            )
+        minibatches = cfg.agent.ppo.minibatches
+        if collector.frames_per_batch % minibatches:
+            raise SystemExit(
+                f"agent.ppo.minibatches={minibatches} must divide collector.frames_per_batch={collector.frames_per_batch}"
+            )
+        state = self._load_resume_state() if cfg.resume else None
+        torch.manual_seed(cfg.seed)
+        self.env = make_env(
+            cfg, collector.workers, collector.worlds_per_worker, cfg.seed, collector.normalize_observations
+        )
+        self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
+        self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.agent.ppo.lr)
+        self.frames = 0
+        self.iteration = 0
+        self.elapsed = 0.0
+        if state is not None:
+            self._restore(state)
+        self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
+        self._stop_signal: int | None = None
+
+    # ----- checkpoints --------------------------------------------------------------------------------
+    def _load_resume_state(self) -> dict | None:
+        if not self.checkpoint_path.exists():
+            log.info("resume=true but %s does not exist yet: starting a new run", self.checkpoint_path)
+            return None
+        state = load_checkpoint(self.checkpoint_path)
+        check_compatible(state, self.cfg.obs.name, self.checkpoint_path)
+        return state
+
+    def _restore(self, state: dict) -> None:
+        try:
+            self.loss.load_state_dict(state["loss"])
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.env.transform.load_state_dict(state["env_transform"])
+        except (RuntimeError, KeyError, ValueError) as error:
+            raise CheckpointError(
+                f"checkpoint {self.checkpoint_path} does not match this run's model or observations: "
+                f"{str(error).splitlines()[0]}"
+            ) from None
+        self.frames = int(state["frames"])
+        self.iteration = int(state["iteration"])
+        self.elapsed = float(state["elapsed"])
+        torch.set_rng_state(state["rng"]["torch"])
+        np.random.set_state(state["rng"]["numpy"])
+        random.setstate(state["rng"]["python"])
+        log.info("resumed from %s at %d frames (iteration %d)", self.checkpoint_path, self.frames, self.iteration)
+
+    def save(self) -> None:
+        save_checkpoint(
+            self.checkpoint_path,
+            {
+                "loss": self.loss.state_dict(),
+                "optimizer": self.optimizer.state_dict(),
+                "env_transform": self.env.transform.state_dict(),
+                "frames": self.frames,
+                "iteration": self.iteration,
+                "elapsed": self.elapsed,
+                "rng": {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()},
+                "config": OmegaConf.to_container(self.cfg, resolve=True),
+            },
+        )
+
+    # ----- loop ---------------------------------------------------------------------------------------
+    def _reseed(self) -> None:
+        seed = iteration_seed(self.cfg.seed, self.iteration)
+        self.env.set_seed(seed)
+        torch.manual_seed(seed)
+
+    def _on_signal(self, signum, frame) -> None:
+        del frame
+        self._stop_signal = signum
+
+    def train(self) -> dict:
+        from torchrl.collectors import Collector
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        total = cfg.collector.total_frames
+        remaining = total - self.frames
+        if remaining <= 0:
+            log.info("run already complete: %d frames of %d", self.frames, total)
+            return self.summary([])
+        previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        collector = Collector(
+            self.env,
+            self.actor,
+            frames_per_batch=cfg.collector.frames_per_batch,
+            total_frames=remaining,
+            reset_at_each_iter=True,
+            device=cfg.device,
+        )
+        self._reseed()
+        bar = tqdm(total=total, initial=self.frames, unit="frame", disable=not cfg.logger.progress_bar, dynamic_ncols=True)
+        minibatch_size = cfg.collector.frames_per_batch // cfg.agent.ppo.minibatches
+        history: list[dict] = []
+        last_checkpoint = self.frames
+        tick = time.perf_counter()
+        try:
+            for batch in collector:
+                collect_seconds = time.perf_counter() - tick
+                update_tick = time.perf_counter()
+                losses = ppo_update(
+                    self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm
+                )
+                update_seconds = time.perf_counter() - update_tick
+                self.frames += batch.numel()
+                self.iteration += 1
+                self.elapsed += collect_seconds + update_seconds
+                record = self._record(batch, losses, collect_seconds, update_seconds)
+                history.append(record)
+                self.metrics.write(record)
+                bar.update(batch.numel())
+                bar.set_postfix(fps=f"{record['fps']:.0f}", success=f"{record['success_rate']:.2f}")
+                if self.frames - last_checkpoint >= cfg.checkpoint_interval:
+                    self.save()
+                    last_checkpoint = self.frames
+                if self._stop_signal is not None:
+                    log.warning("signal %d: checkpoint written at %d frames, exiting", self._stop_signal, self.frames)
+                    break
+                self._reseed()
+                tick = time.perf_counter()
+        finally:
+            self.save()
+            bar.close()
+            collector.shutdown()
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+        return self.summary(history)
+
+    def _record(self, batch, losses: dict, collect_seconds: float, update_seconds: float) -> dict:
+        stats = episode_stats(batch, window=self.cfg.eval.success_window)
+        n = len(stats)
+        nxt = batch["next"]
+        record = {
+            "frames": self.frames,
+            "iteration": self.iteration,
+            "wall_seconds": self.elapsed,
+            "fps": batch.numel() / (collect_seconds + update_seconds),
+            "collect_fps": batch.numel() / collect_seconds,
+            "episodes": n,
+            "episode_reward": float(stats.reward.mean()) if n else float("nan"),
+            "success_rate": float(stats.success.mean()) if n else 0.0,
+            "lift_rate": float(stats.lifted.mean()) if n else 0.0,
+            "grasp_step_rate": float(nxt["grasped"].float().mean()),
+            "touch_fraction": float(nxt["touch_fraction"].mean()),
+            "diverged_episodes": int(stats.diverged.sum()),
+            **losses,
+        }
+        for name, values in stats.terms.items():
+            record[f"reward_{name}"] = float(values.mean()) if n else float("nan")
+        return record
+
+    def summary(self, history: list[dict]) -> dict:
+        recent = history[-5:]
+        mean = lambda key: float(np.mean([r[key] for r in recent])) if recent else float("nan")  # noqa: E731
+        return {
+            "frames": self.frames,
+            "wall_seconds": self.elapsed,
+            "success_rate": mean("success_rate"),
+            "lift_rate": mean("lift_rate"),
+            "episode_reward": mean("episode_reward"),
+            "fps": mean("fps"),
+        }
+
+    def close(self) -> None:
+        self.metrics.close()
+        if not self.env.is_closed:
+            self.env.close()
+
+
+def run(cfg: DictConfig) -> float:
+    """One training run in Hydra's run (or sweep job) directory; returns the final success rate."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    trainer = Trainer(cfg, run_dir)
+    try:
+        summary = trainer.train()
+        if cfg.eval.after_training and trainer.frames >= cfg.collector.total_frames:
+            from dexvip.evaluate import evaluate_trainer
+
+            summary["evaluation"] = evaluate_trainer(trainer, cfg.eval.after_training_episodes_per_object)
+    finally:
+        trainer.close()
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    log.info("summary: %s", summary)
+    print(f"train summary: frames={summary['frames']} success_rate={summary['success_rate']:.3f} "
+          f"lift_rate={summary['lift_rate']:.3f} fps={summary['fps']:.0f} run_dir={run_dir}")
+    return summary["success_rate"]
+
+
+def main() -> None:
+    prepare_argv()
+    register_configs()
+    hydra.main(config_path=str(paths.conf_dir()), config_name="config", version_base="1.3")(run)()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,148 @@
+"""PPO loss construction and the minibatch update."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from agent_helpers import paper_model_cfg, paper_ppo_cfg, synthetic_rollout
+from tensordict.nn import AddStateIndependentNormalScale
+
+from dexvip.agents.models import make_actor_critic
+from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update
+
+PAPER_LR = 5e-5
+RETURNED = (
+    "loss_objective", "loss_critic", "loss_entropy", "loss_total",
+    "entropy", "kl_approx", "clip_fraction", "explained_variance", "grad_norm",
+)
+
+
+def make_agent(obs="state", seed=0, **model_overrides):
+    torch.manual_seed(seed)
+    actor, critic = make_actor_critic(paper_model_cfg(**model_overrides), obs)
+    loss, advantage = make_ppo_loss(actor, critic, paper_ppo_cfg())
+    return actor, critic, loss, advantage
+
+
+def total_loss(loss, batch) -> float:
+    with torch.no_grad():
+        out = loss(batch.clone())
+    return sum(out[term] for term in LOSS_TERMS).item()
+
+
+def test_make_ppo_loss_settings():
+    _, critic, loss, advantage = make_agent()
+    assert loss.clip_epsilon.item() == pytest.approx(0.2)
+    assert loss.entropy_coeff.item() == pytest.approx(1e-3)
+    assert loss.critic_coeff.item() == pytest.approx(0.5)
+    assert loss.loss_critic_type == "l2"
+    assert loss.value_estimator is advantage
+    assert advantage.gamma.item() == pytest.approx(0.99) and advantage.lmbda.item() == pytest.approx(0.95)
+    assert advantage.value_network is critic
+
+
+def test_shared_encoder_parameters_counted_once():
+    actor, critic, loss, _ = make_agent("visual")
+    unique = {id(p) for p in actor.parameters()} | {id(p) for p in critic.parameters()}
+    assert len(list(loss.parameters())) == len(unique)
+
+
+@pytest.mark.parametrize("obs", ["state", "visual"])
+def test_update_lowers_total_loss(obs):
+    actor, _, loss, advantage = make_agent(obs)
+    batch = synthetic_rollout(actor, obs)
+    with torch.no_grad():
+        advantage(batch)
+    fixed = batch.clone()  # same advantages and value targets before and after
+    before = total_loss(loss, fixed)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    ppo_update(loss, optimizer, batch, epochs=4, minibatch_size=8, max_grad_norm=0.5)
+    assert total_loss(loss, fixed) < before - 0.1
+
+
+def test_diagnostics_present_and_finite():
+    actor, _, loss, _ = make_agent()
+    batch = synthetic_rollout(actor, "state")
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    stats = ppo_update(loss, optimizer, batch, epochs=2, minibatch_size=8, max_grad_norm=0.5)
+    assert set(stats) == set(RETURNED)
+    assert all(isinstance(v, float) and math.isfinite(v) for v in stats.values())
+    assert stats["loss_total"] == pytest.approx(sum(stats[t] for t in LOSS_TERMS))
+    assert 0 <= stats["clip_fraction"] <= 1 and stats["grad_norm"] > 0
+    # 30-D unit-variance Gaussian: entropy 30 * 0.5 * log(2 pi e).
+    assert stats["entropy"] == pytest.approx(15 * math.log(2 * math.pi * math.e), rel=1e-5)
+    assert stats["loss_entropy"] == pytest.approx(-1e-3 * stats["entropy"], rel=1e-5)
+    for key in ("advantage", "value_target", "state_value"):
+        assert key in batch.keys()
+
+
+def test_returned_values_are_minibatch_means():
+    actor, _, loss, advantage = make_agent()
+    batch = synthetic_rollout(actor, "state", envs=2, steps=8)
+    params = list(loss.parameters())
+    # lr = 0 keeps the parameters: each minibatch can be recomputed by hand.
+    optimizer = torch.optim.Adam(params, lr=0.0)
+    by_hand = batch.clone()
+    with torch.no_grad():
+        advantage(by_hand)
+    torch.manual_seed(7)
+    halves = torch.randperm(16).split(8)
+    expected = {key: [] for key in RETURNED}
+    for index in halves:
+        out = loss(by_hand.reshape(-1)[index])
+        total = sum(out[t] for t in LOSS_TERMS)
+        loss.zero_grad()
+        total.backward()
+        expected["grad_norm"].append(torch.nn.utils.clip_grad_norm_(params, float("inf")).item())
+        expected["loss_total"].append(total.item())
+        for key in RETURNED[:3] + RETURNED[4:8]:
+            expected[key].append(out[key].mean().item())
+    assert expected["loss_critic"][0] != pytest.approx(expected["loss_critic"][1])
+
+    torch.manual_seed(7)
+    stats = ppo_update(loss, optimizer, batch, epochs=1, minibatch_size=8, max_grad_norm=0.5)
+    for key, values in expected.items():
+        assert stats[key] == pytest.approx(sum(values) / 2, rel=1e-5, abs=1e-7), key
+
+
+def test_advantage_recomputed_every_epoch(monkeypatch):
+    actor, _, loss, advantage = make_agent()
+    calls = []
+    forward = advantage.forward
+    monkeypatch.setattr(advantage, "forward", lambda td, *a, **k: calls.append(1) or forward(td, *a, **k))
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    ppo_update(loss, optimizer, synthetic_rollout(actor, "state"), epochs=3, minibatch_size=16, max_grad_norm=0.5)
+    assert len(calls) == 3
+
+
+def test_update_deterministic_under_seed():
+    def run():
+        actor, _, loss, _ = make_agent(seed=3)
+        batch = synthetic_rollout(actor, "state")
+        optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+        stats = ppo_update(loss, optimizer, batch, epochs=2, minibatch_size=8, max_grad_norm=0.5)
+        return stats, [p.detach().clone() for p in loss.parameters()]
+
+    (stats_a, params_a), (stats_b, params_b) = run(), run()
+    assert stats_a == stats_b
+    assert all(torch.equal(a, b) for a, b in zip(params_a, params_b, strict=True))
+
+
+@pytest.mark.parametrize("learned_std", [False, True])
+def test_std_trained_only_when_learned(learned_std):
+    actor, _, loss, _ = make_agent(learned_std=learned_std)
+    (scale,) = [m for m in actor.modules() if isinstance(m, AddStateIndependentNormalScale)]
+    initial = scale.state_independent_scale.detach().clone()
+    optimizer = torch.optim.Adam(loss.parameters(), lr=1e-3)
+    ppo_update(loss, optimizer, synthetic_rollout(actor, "state"), epochs=1, minibatch_size=8, max_grad_norm=0.5)
+    changed = not torch.equal(scale.state_independent_scale.detach(), initial)
+    assert changed == learned_std
+
+
+def test_minibatch_size_must_divide_batch():
+    actor, _, loss, _ = make_agent()
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    with pytest.raises(PPOConfigError, match="divide"):
+        ppo_update(loss, optimizer, synthetic_rollout(actor, "state"), epochs=1, minibatch_size=10, max_grad_norm=0.5)
