@@ -13,6 +13,13 @@ class TableArena(composer.Arena):
 
     def _build(self, table_friction: tuple[float, float, float], name: str = "arena"):
         super()._build(name=name)
+        # Solver options of the DAPG relocate model the Adroit comes from (pyramidal friction cones, MuJoCo's
+        # default tolerances), instead of composer's base arena (elliptic cones, noslip_tolerance 0, which
+        # forces every noslip iteration and makes each step ~3x slower).
+        self._mjcf_root.option.cone = "pyramidal"
+        self._mjcf_root.option.noslip_tolerance = 1e-6
+        # Room for the constraints of a hand wrapped around an object of many convex pieces.
+        self._mjcf_root.size.memory = "64M"
         self._mjcf_root.visual.quality.shadowsize = 0
         self._mjcf_root.visual.quality.offsamples = 0
         getattr(self._mjcf_root.visual, "global").offwidth = 640

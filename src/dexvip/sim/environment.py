@@ -23,6 +23,21 @@ class GraspEnvironment(composer.Environment):
     (hooks, observation schedule, time limit, divergence handling) is composer's.
     """
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # Composer compiles in __init__ and again at the first reset; the task changes nothing in the MJCF
+        # per episode (``initialize_episode_mjcf`` is a no-op), so the first compilation serves.
+        self._mjcf_never_compiled = False
+
+    def set_time_limit_steps(self, control_steps: int) -> None:
+        """End episodes after ``control_steps`` control steps instead of the task's ``episode_steps``.
+
+        The evaluation keeps acting after the episode (the stability test's perturbations) while the task, and
+        any policy that reads ``task.config.episode_steps``, keeps its episode length. Half a step of margin
+        as in ``make_composer_env``.
+        """
+        self._time_limit = (control_steps - 0.5) * self.control_timestep()
+
     def _has_substep_hooks(self) -> bool:
         hooks = (self._hooks._before_substep, self._hooks._after_substep)  # noqa: SLF001 - composer internals
         task_hooks = (self._task.before_substep, self._task.after_substep)

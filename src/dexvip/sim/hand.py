@@ -60,6 +60,9 @@ class AdroitHand(composer.Entity):
         getattr(self._mjcf_root.visual, "global").offwidth = None
         getattr(self._mjcf_root.visual, "global").offheight = None
         self._mjcf_root.visual.quality.offsamples = None
+        # Memory sizes are the arena's too (MuJoCo 3 sizes memory with one attribute, not njmax/nstack).
+        for attribute in ("njmax", "nconmax", "nstack"):
+            setattr(self._mjcf_root.size, attribute, None)
         self._apply_physics(physics)
         forearm = self._mjcf_root.find("body", "forearm")
         pitch = np.deg2rad(camera.pitch_deg)

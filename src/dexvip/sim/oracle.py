@@ -1,45 +1,87 @@
 """A scripted grasp: reach the affordance region, close the hand, lift.
 
-It proves each object graspable in this world (``python -m dexvip.sim.oracle``) and records the
-demonstrations of the DAPG baseline, so it is a policy: ``OraclePolicy(task)(physics) -> action``.
+It proves each object graspable in this world (``python -m dexvip.sim.oracle``) and will record the
+demonstrations of the DAPG baseline, so it is a policy: ``OraclePolicy(task, params)(physics) -> action``.
 
-How it works. At the first step of an episode it reads the object's affordance points (world frame), takes
-their centroid as the grasp point and their main horizontal axis as the handle's axis, and chooses a hand
-heading across that axis (the fingers wrap the handle), within the arm's yaw reach. Damped least-squares
-inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of the palm's grasp site, on a scratch copy
-of the state) then gives joint targets for three hand placements: above the grasp point, at it, and lifted.
-The episode runs through phases (fractions of the episode): approach above, descend, close the fingers,
-lift. Actions are the joint targets mapped to [-1, 1].
+How it works. At the first step of an episode it plans from the object's geometry only (world frame):
+- the grasp axis is the main horizontal axis of the affordance points (a handle's length); affordance points
+  spread about evenly in x and y (a round body) have none;
+- the grasp point lies on the affordance region, slid along that axis towards the object's centre of mass (a
+  hand holding a handle near the mass needs less grip against the object's turning), at the mean height of the
+  affordance points there, capped so the palm stays above the object's top;
+- the heading (finger direction) is across the grasp axis, or towards the object for a round region; the
+  arm's reach in heading is limited (the arm's yaw joint pivots 0.7 m behind the hand, the lateral slide
+  spans 0.5 m), so the heading nearest to the wanted one that inverse kinematics can reach is taken.
+Damped least-squares inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of the palm's grasp site
+``S_grasp``, on a scratch copy of the state) gives joint targets for three placements of a palm facing down:
+above the grasp point, at it, and lifted. The episode runs through phases (fractions of the episode):
+approach above, descend, close the fingers then the thumb, lift, hold. Actions are the actuator inputs that
+hold those joint targets against gravity, mapped to [-1, 1].
+
+``python -m dexvip.sim.oracle`` runs it on an object set over evenly spaced yaws and prints per-object lift
+rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
+import hydra
 import mujoco
 import numpy as np
+from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
 
+from dexvip import config, paths
 from dexvip.sim import adroit_model
 
 IK_JOINTS = adroit_model.ARM_JOINTS + ("WRJ1", "WRJ0")
+FINGERS = ("FF", "MF", "RF", "LF")
+THUMB_JOINTS = ("THJ4", "THJ3", "THJ2", "THJ1", "THJ0")
 
 
 @dataclasses.dataclass(frozen=True)
 class OracleParams:
-    """Phase ends as fractions of the episode; offsets in metres (world z, or along the hand heading);
-    headings in radians from world +y towards +x; finger targets in radians."""
+    """Phase ends as fractions of the episode; lengths in metres (world z, or along the grasp axis); headings
+    in radians from world +y (the fingers' rest direction) towards +x; joint targets in radians."""
 
-    approach_end: float = 0.3
-    descend_end: float = 0.5
-    close_end: float = 0.7
+    approach_end: float = 0.25
+    descend_end: float = 0.45
+    fingers_end: float = 0.6
+    thumb_start: float = 0.6
+    thumb_end: float = 0.7
+    lift_end: float = 0.9
     hover_height: float = 0.1
     grasp_height: float = 0.0
-    forward_offset: float = 0.01
+    # The grasp site goes this far behind the grasp point along the heading, plus ``depth_offset`` times the
+    # region's half-depth along the heading: the thumb closes behind the object, the fingers reach beyond it.
+    back_offset: float = 0.0
+    depth_offset: float = 0.0
     lift_height: float = 0.15
-    max_heading: float = 1.0
+    # The grasp site sits this far below the palm's surface: the grasp point is kept at least this far below
+    # the object's top, so the palm can reach it without pushing the object down.
+    palm_depth: float = 0.04
+    # Affordance points whose horizontal spread along their main axis is under this multiple of the spread
+    # across it are a round region, grasped from any side.
+    axis_aspect: float = 1.8
+    # Half the hand's width: the grasp point stays this far inside the ends of the region along its axis.
+    half_hand_width: float = 0.04
+    heading_step: float = 0.05
+    reach_tolerance: float = 0.005
     finger_close: float = 1.4
     thumb_open: tuple[float, float, float, float, float] = (0.4, 0.2, 0.0, 0.0, 0.0)
     thumb_close: tuple[float, float, float, float, float] = (0.6, 1.2, 0.1, 0.4, -0.6)
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspPlan:
+    """Where the oracle grasps (world frame): grasp point (m), heading (rad), and whether it was reachable."""
+
+    point: np.ndarray
+    heading: float
+    axis: np.ndarray | None
+    reachable: bool
 
 
 def hand_orientation(heading: float) -> np.ndarray:
@@ -49,28 +91,60 @@ def hand_orientation(heading: float) -> np.ndarray:
     return np.stack([np.cross(back, fingers), back, fingers], axis=1)
 
 
-def grasp_heading(aff_points: np.ndarray, max_heading: float) -> float:
-    """A finger heading across the main horizontal axis of the affordance points, within ±``max_heading``."""
+def grasp_axis(aff_points: np.ndarray, aspect: float) -> np.ndarray | None:
+    """Unit main horizontal axis of the affordance points (world x/y), or None for a round region."""
     xy = aff_points[:, :2] - aff_points[:, :2].mean(axis=0)
-    _, _, vt = np.linalg.svd(xy, full_matrices=False)
-    axis = vt[0]
-    across = np.array([-axis[1], axis[0]])
-    heading = np.arctan2(across[0], across[1])
-    # Both directions across the axis grasp alike: take the one nearer straight ahead (+y).
-    if heading > np.pi / 2:
-        heading -= np.pi
-    elif heading < -np.pi / 2:
-        heading += np.pi
-    return float(np.clip(heading, -max_heading, max_heading))
+    _, spread, vt = np.linalg.svd(xy, full_matrices=False)
+    if spread[0] < aspect * spread[1]:
+        return None
+    return vt[0]
+
+
+def grasp_point(
+    aff_points: np.ndarray, axis: np.ndarray | None, com: np.ndarray, top: float, params: OracleParams
+) -> np.ndarray:
+    """The point the grasp site goes to (world, m): on the affordance region's axis nearest the centre of mass,
+    at the mean height of the region's points there, at least ``palm_depth`` below the object's ``top``."""
+    centre = aff_points.mean(axis=0)
+    if axis is None:
+        point, near = centre.copy(), aff_points
+    else:
+        along = (aff_points[:, :2] - centre[:2]) @ axis
+        low, high = along.min() + params.half_hand_width, along.max() - params.half_hand_width
+        wanted = float((com[:2] - centre[:2]) @ axis)
+        s = 0.5 * (low + high) if low > high else float(np.clip(wanted, low, high))
+        near = aff_points[np.abs(along - s) <= params.half_hand_width]
+        point = centre.copy()
+        point[:2] = centre[:2] + s * axis
+    point[2] = min(near[:, 2].mean() + params.grasp_height, top - params.palm_depth)
+    return point
+
+
+def heading_candidates(axis: np.ndarray | None, toward: float, step: float) -> np.ndarray:
+    """Headings (rad, in (-pi, pi]) sorted by how far they are from the wanted one: across ``axis`` (either way),
+    or ``toward`` (the direction from the arm to the object) for a round region."""
+    headings = np.arange(-np.pi, np.pi, step)
+    if axis is None:
+        distance = np.abs(np.angle(np.exp(1j * (headings - toward))))
+    else:
+        across = np.arctan2(-axis[1], axis[0])  # heading of the direction perpendicular to the axis
+        # Either way across grasps alike: angles are compared modulo pi.
+        distance = np.abs(np.angle(np.exp(2j * (headings - across)))) / 2.0
+    return headings[np.argsort(distance, kind="stable")]
 
 
 class OraclePolicy:
-    """Scripted grasping controller for one ``GraspTask`` world (see module docstring)."""
+    """Scripted grasping controller for one ``GraspTask`` world (see module docstring).
 
-    def __init__(self, task, params: OracleParams = OracleParams()):
+    Call it once per control step with the world's physics; it plans anew whenever an episode starts.
+    """
+
+    def __init__(self, task, params: OracleParams):
         self._task = task
         self._params = params
         self._episode_key = None
+        self._scratch = None
+        self.plan: GraspPlan | None = None
 
     def _setup(self, physics) -> None:
         model = physics.model.ptr
@@ -82,6 +156,7 @@ class OraclePolicy:
         self._ik_range = np.asarray(joints.range)
         self._site = physics.bind(hand.mjcf_model.find("site", "S_grasp")).element_id
         self._palm = physics.bind(hand.mjcf_model.find("body", "palm")).element_id
+        self._arm_base = physics.bind(hand.mjcf_model.find("body", "forearm")).xpos.copy()
         all_joints = physics.bind(hand.joints)
         self._hand_qpos = np.asarray(all_joints.qposadr)
         self._hand_dofs = np.asarray(all_joints.dofadr)
@@ -103,9 +178,11 @@ class OraclePolicy:
         gravity = data.qfrc_bias[self._hand_dofs]
         return (gravity - self._bias[:, 0] - self._bias[:, 1] * joint_targets) / self._gain
 
-    def solve_ik(self, physics, position: np.ndarray, rotation: np.ndarray, iterations: int = 60) -> np.ndarray:
+    def solve_ik(
+        self, physics, position: np.ndarray, rotation: np.ndarray, iterations: int = 60
+    ) -> tuple[np.ndarray, float]:
         """Arm and wrist joint targets placing the grasp site at ``position`` (world, m) with palm axes
-        ``rotation``; from the current state, on a scratch copy."""
+        ``rotation``, from the current state, on a scratch copy; and the position error left (m)."""
         model, data = physics.model.ptr, self._scratch
         data.qpos[:] = physics.data.qpos
         jacp = np.zeros((3, model.nv))
@@ -121,59 +198,156 @@ class OraclePolicy:
             jac = np.vstack([jacp[:, self._ik_dofs], weight * jacr[:, self._ik_dofs]])
             error = np.concatenate([position_error, weight * rotation_error])
             step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
-            data.qpos[self._ik_qpos] = np.clip(data.qpos[self._ik_qpos] + step, self._ik_range[:, 0], self._ik_range[:, 1])
-        return data.qpos[self._ik_qpos].copy()
+            data.qpos[self._ik_qpos] = np.clip(
+                data.qpos[self._ik_qpos] + step, self._ik_range[:, 0], self._ik_range[:, 1]
+            )
+        mujoco.mj_kinematics(model, data)
+        return data.qpos[self._ik_qpos].copy(), float(np.linalg.norm(position - data.site_xpos[self._site]))
 
     def _plan(self, physics) -> None:
         p = self._params
-        aff = self._task.quantities.aff_points
-        heading = grasp_heading(aff, p.max_heading)
+        quantities = self._task.quantities
+        aff = quantities.aff_points
+        axis = grasp_axis(aff, p.axis_aspect)
+        top = float(quantities.object_pos[2] + self._task.objects.active_asset.bounds[1, 2])
+        point = grasp_point(aff, axis, quantities.object_com, top, p)
+        to_object = point[:2] - self._arm_base[:2]
+        toward = float(np.arctan2(to_object[0], to_object[1]))
+        best = None
+        for heading in heading_candidates(axis, toward, p.heading_step):
+            grasp, error = self.solve_ik(physics, point, hand_orientation(heading))
+            if best is None or error < best[2] - p.reach_tolerance:
+                best = (heading, grasp, error)
+            if error <= p.reach_tolerance:
+                break
+        heading, grasp, error = best
         rotation = hand_orientation(heading)
         fingers = rotation[:, 2]
-        grasp = aff.mean(axis=0) - p.forward_offset * fingers
-        grasp[2] += p.grasp_height
+        depth = np.abs((aff - point) @ fingers).max()
+        shift = p.back_offset + p.depth_offset * depth
+        if shift:
+            point = point - shift * fingers
+            grasp, error = self.solve_ik(physics, point, rotation)
         up = np.array([0.0, 0.0, 1.0])
-        self._targets = [
-            self.solve_ik(physics, grasp + p.hover_height * up, rotation),
-            self.solve_ik(physics, grasp, rotation),
-            self.solve_ik(physics, grasp + p.lift_height * up, rotation),
-        ]
-        self.heading = heading
+        self._targets = (
+            self.solve_ik(physics, point + p.hover_height * up, rotation)[0],
+            grasp,
+            self.solve_ik(physics, point + p.lift_height * up, rotation)[0],
+        )
+        self.plan = GraspPlan(point=point, heading=float(heading), axis=axis, reachable=error <= p.reach_tolerance)
 
-    def _hand_targets(self, closing: float) -> np.ndarray:
-        """Finger and thumb joint targets (the 22 joints after the arm and wrist), ``closing`` in [0, 1]."""
+    def _hand_targets(self, fingers: float, thumb: float) -> np.ndarray:
+        """Finger and thumb joint targets (the 22 joints after the arm and wrist); ``fingers`` and ``thumb``
+        are how far each is closed, in [0, 1]."""
         p = self._params
         targets = dict.fromkeys(adroit_model.JOINTS[len(IK_JOINTS):], 0.0)
-        for finger in ("FF", "MF", "RF", "LF"):
+        for finger in FINGERS:
             for j in ("J2", "J1", "J0"):
-                targets[finger + j] = closing * p.finger_close
-        thumb = np.asarray(p.thumb_open) + closing * (np.asarray(p.thumb_close) - np.asarray(p.thumb_open))
-        for j, value in zip(("THJ4", "THJ3", "THJ2", "THJ1", "THJ0"), thumb):
-            targets[j] = value
+                targets[finger + j] = fingers * p.finger_close
+        pose = np.asarray(p.thumb_open) + thumb * (np.asarray(p.thumb_close) - np.asarray(p.thumb_open))
+        targets.update(zip(THUMB_JOINTS, pose))
         return np.array([targets[j] for j in adroit_model.JOINTS[len(IK_JOINTS):]])
 
     def __call__(self, physics) -> np.ndarray:
         """The action in [-1, 1]^30 for the current state of the task's world."""
-        key = (id(physics), self._task.episode_yaw, self._task.objects.active_index)
         step = int(round(physics.data.time / self._task.control_timestep))
+        key = (id(physics), self._task.episode_yaw, self._task.objects.active_index)
         if self._episode_key != key or step == 0:
-            if not hasattr(self, "_scratch"):
+            if self._scratch is None:
                 self._setup(physics)
             self._plan(physics)
             self._episode_key = key
         p = self._params
         t = step / self._task.config.episode_steps
+        ramp = lambda start, end: float(np.clip((t - start) / (end - start), 0.0, 1.0))  # noqa: E731
         above, at, lifted = self._targets
-        if t < p.approach_end:
-            arm, closing = above, 0.0
-        elif t < p.descend_end:
-            s = (t - p.approach_end) / (p.descend_end - p.approach_end)
-            arm, closing = above + s * (at - above), 0.0
-        elif t < p.close_end:
-            s = (t - p.descend_end) / (p.close_end - p.descend_end)
-            arm, closing = at, s
+        if t < p.descend_end:
+            arm = above + ramp(p.approach_end, p.descend_end) * (at - above)
         else:
-            s = min(1.0, (t - p.close_end) / (1.0 - p.close_end) * 2.0)
-            arm, closing = at + s * (lifted - at), 1.0
-        pose = np.concatenate([arm, self._hand_targets(closing)])
-        return self._task.action_from_ctrl(self.ctrl_for_pose(physics, pose))
+            arm = at + ramp(p.thumb_end, p.lift_end) * (lifted - at)
+        hand = self._hand_targets(ramp(p.descend_end, p.fingers_end), ramp(p.thumb_start, p.thumb_end))
+        return self._task.action_from_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
+
+
+# ----- command line ------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class EpisodeResult:
+    """One oracle episode: ``lifted`` at the final step, and how many steps the object was lifted."""
+
+    object_name: str
+    yaw: float
+    lifted: bool
+    lifted_steps: int
+    final_height: float
+    plan: GraspPlan
+
+
+def run_episode(env, oracle: OraclePolicy, object_index: int, yaw: float) -> EpisodeResult:
+    """Run one episode of the composer ``env`` with the oracle on object ``object_index`` at ``yaw`` (rad)."""
+    env.task.select_next_episode(object_index, yaw)
+    timestep = env.reset()
+    lifted_steps = 0
+    while not timestep.last():
+        timestep = env.step(oracle(env.physics))
+        lifted_steps += env.task.quantities.lifted
+    q = env.task.quantities
+    return EpisodeResult(q.object_name, yaw, q.lifted, lifted_steps, float(q.object_com[2]), oracle.plan)
+
+
+def evaluate(env, oracle: OraclePolicy, yaws: int, names: Sequence[str] | None = None, report=print):
+    """Per-object results over ``yaws`` evenly spaced yaws in [0, 180) degrees for each object of the world's set."""
+    results: dict[str, list[EpisodeResult]] = {}
+    for index, name in enumerate(env.task.objects.names):
+        if names is not None and name not in names:
+            continue
+        runs = [run_episode(env, oracle, index, np.deg2rad(180.0 * k / yaws)) for k in range(yaws)]
+        results[name] = runs
+        report(
+            f"{name:<12} lift {sum(r.lifted for r in runs):>2}/{yaws} ({100.0 * np.mean([r.lifted for r in runs]):5.1f}%)"
+            f"  mean lifted steps {np.mean([r.lifted_steps for r in runs]):6.1f}"
+            f"  per yaw: {' '.join('L' if r.lifted else ('l' if r.lifted_steps else '.') for r in runs)}"
+        )
+    return results
+
+
+def summary_line(results: dict[str, list[EpisodeResult]]) -> str:
+    lifted = sum(any(r.lifted for r in runs) for runs in results.values())
+    n = len(results)
+    return f"oracle lift success: {100.0 * lifted / n:.1f}% ({lifted}/{n} objects lifted at least once)"
+
+
+@dataclasses.dataclass
+class OracleRunConfig:
+    """Schema of ``conf/oracle.yaml``: the world (env, obs, objects groups), the oracle's parameters, the
+    number of evenly spaced yaws in [0, 180) degrees per object, and the world's seed."""
+
+    env: config.EnvConfig = dataclasses.field(default_factory=config.EnvConfig)
+    obs: config.ObsConfig = dataclasses.field(default_factory=config.ObsConfig)
+    objects: config.ObjectsConfig = dataclasses.field(default_factory=config.ObjectsConfig)
+    oracle: OracleParams = dataclasses.field(default_factory=OracleParams)
+    yaws: int = 10
+    seed: int = 0
+
+
+def run(cfg) -> dict[str, list[EpisodeResult]]:
+    """Evaluate the oracle on ``cfg.objects`` (an ``OracleRunConfig``) and print per-object rates, then the summary."""
+    # The TorchRL side's factory builds the world from the same config groups as training does.
+    from dexvip.envs.factory import load_assets, make_world
+
+    fields = OmegaConf.to_container(cfg.oracle)
+    params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=cfg.seed)
+    results = evaluate(env, OraclePolicy(env.task, params), cfg.yaws)
+    print(summary_line(results))
+    return results
+
+
+def main() -> None:
+    ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
+    hydra.main(config_path=str(paths.conf_dir()), config_name="oracle", version_base="1.3")(run)()
+
+
+if __name__ == "__main__":
+    main()

@@ -83,12 +83,13 @@ class ObjectSet(composer.Entity):
         for k, asset in enumerate(self._assets):
             geoms = []
             for p, vertices in enumerate(asset.pieces):
+                # Named by position in the set: two objects of one name (e.g. a library and a ContactDB mug) coexist.
                 mesh = self._mjcf_root.asset.add(
-                    "mesh", name=f"{asset.name}_{p}", vertex=np.asarray(vertices, dtype=np.float64).ravel()
+                    "mesh", name=f"object{k}_{p}", vertex=np.asarray(vertices, dtype=np.float64).ravel()
                 )
                 geoms.append(
                     self._body.add(
-                        "geom", name=f"{asset.name}_{p}", type="mesh", mesh=mesh, friction=physics.friction,
+                        "geom", name=f"object{k}_{p}", type="mesh", mesh=mesh, friction=physics.friction,
                         condim=physics.condim, rgba=(*palette[k % len(palette)], 1.0),
                         # Every geom is compiled to collide (MuJoCo refuses to enable one that was not);
                         # ``activate`` disables all but one object's after compilation.

@@ -1,0 +1,132 @@
+"""Speed of the grasping world (issue #2): steps/s against raw MuJoCo and gymnasium-robotics, and vision.
+
+One process, single-threaded. Interleaved blocks, the same uniform random actions in [-1, 1]^30 for all:
+  env        the composer GraspEnvironment with state observations and every per-step quantity
+  mj_step    ``mujoco.mj_step(model, data, 5)`` on the env's own compiled model, ctrl from the same mapping
+  gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms)
+  torchrl    the TorchRL ``GraspEnv`` of ``--worlds`` worlds in this process (frames/s), for reference
+then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
+Medians over blocks; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
+
+    python bench/env_speed.py [--objects all] [--blocks 7] [--steps 400]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+
+from dexvip import paths
+from dexvip.config import register_configs
+
+
+def load_config(objects: str, visual: bool):
+    register_configs()
+    overrides = [f"objects={objects}", f"obs={'visual' if visual else 'state'}", "reward=aff"]
+    with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+def time_env(env, actions: np.ndarray) -> float:
+    timestep = env.reset()
+    start = time.perf_counter()
+    for action in actions:
+        if timestep.last():
+            timestep = env.reset()
+        timestep = env.step(action)
+    return len(actions) / (time.perf_counter() - start)
+
+
+def time_raw(env, actions: np.ndarray) -> float:
+    env.reset()
+    model, data, task = env.physics.model.ptr, env.physics.data.ptr, env.task
+    start = time.perf_counter()
+    for action in actions:
+        data.ctrl[:] = task.ctrl_from_action(action)
+        mujoco.mj_step(model, data, 5)
+    return len(actions) / (time.perf_counter() - start)
+
+
+def time_gymnasium(env, actions: np.ndarray) -> float:
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for action in actions:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    return len(actions) / (time.perf_counter() - start)
+
+
+def time_torchrl(env, steps: int) -> float:
+    env.reset()
+    action = env.full_action_spec.rand()
+    td = env.reset().set("action", action["action"])
+    start = time.perf_counter()
+    for _ in range(steps):
+        td.set("action", env.full_action_spec.rand()["action"])
+        _, td = env.step_and_maybe_reset(td)
+    return steps * env.batch_size.numel() / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--objects", default="all", help="object set of conf/objects (default: all 27)")
+    parser.add_argument("--blocks", type=int, default=7)
+    parser.add_argument("--steps", type=int, default=400, help="control steps per block")
+    parser.add_argument("--worlds", type=int, default=8, help="worlds of the TorchRL row")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+
+    import gymnasium as gym
+    import gymnasium_robotics  # noqa: F401  (registers the Adroit envs)
+
+    from dexvip.envs.factory import load_assets, make_base_env, make_world
+
+    cfg = load_config(args.objects, visual=False)
+    world = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    relocate = gym.make("AdroitHandRelocate-v1")
+    torchrl_env = make_base_env(cfg, args.worlds, seed=0)
+    rng = np.random.default_rng(0)
+    rows: dict[str, list[float]] = {"env": [], "mj_step": [], "gymnasium": [], "torchrl": []}
+    for _ in range(args.blocks):
+        actions = rng.uniform(-1.0, 1.0, size=(args.steps, 30))
+        rows["env"].append(time_env(world, actions))
+        rows["mj_step"].append(time_raw(world, actions))
+        rows["gymnasium"].append(time_gymnasium(relocate, actions.astype(np.float32)))
+        rows["torchrl"].append(time_torchrl(torchrl_env, max(1, args.steps // args.worlds)))
+
+    vision_cfg = load_config(args.objects, visual=True)
+    vision_world = make_world(vision_cfg.env, vision_cfg.obs, load_assets(vision_cfg.objects), seed=0)
+    vision = [time_env(vision_world, rng.uniform(-1.0, 1.0, size=(args.steps // 2, 30))) for _ in range(max(3, args.blocks // 2))]
+
+    medians = {name: float(np.median(values)) for name, values in rows.items()}
+    medians["vision"] = float(np.median(vision))
+    print(f"objects={args.objects} ({len(world.task.objects.names)}), {args.blocks} blocks x {args.steps} steps, 1 thread")
+    print(f"{'world':<34}{'median steps/s':>16}{'min':>10}{'max':>10}")
+    labels = {
+        "env": "dexvip composer env (state)",
+        "mj_step": "raw mj_step(model, data, 5)",
+        "gymnasium": "gymnasium AdroitHandRelocate-v1",
+        "torchrl": f"dexvip TorchRL GraspEnv x{args.worlds}",
+        "vision": "dexvip composer env (64x64 RGB-D)",
+    }
+    for name, label in labels.items():
+        values = vision if name == "vision" else rows[name]
+        print(f"{label:<34}{medians[name]:>16.0f}{min(values):>10.0f}{max(values):>10.0f}")
+    print(
+        f"env/mj_step={medians['env'] / medians['mj_step']:.2f} "
+        f"env/gymnasium={medians['env'] / medians['gymnasium']:.2f} "
+        f"vision_steps_per_s={medians['vision']:.0f}"
+    )
+
+
+if __name__ == "__main__":
+    main()

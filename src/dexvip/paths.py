@@ -1,0 +1,38 @@
+"""Where the project's files live: the repository checkout, its committed assets, its Hydra configs, the cache.
+
+The package uses a src layout (``<repo>/src/dexvip/paths.py``), so the checkout is two folders above the package.
+An install that is not an editable checkout should point ``DEXVIP_ASSETS`` at a copy of ``assets/``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+ASSETS_ENV = "DEXVIP_ASSETS"
+CACHE_ENV = "DEXVIP_CACHE"
+
+
+def repo_root() -> Path:
+    """The repository checkout this module was imported from."""
+    return Path(__file__).resolve().parents[2]
+
+
+def assets_dir() -> Path:
+    """Committed generated data (objects, pose bank, priors): ``$DEXVIP_ASSETS`` if set, else ``<repo>/assets``."""
+    override = os.environ.get(ASSETS_ENV)
+    return Path(override).expanduser() if override else repo_root() / "assets"
+
+
+def conf_dir() -> Path:
+    """Hydra config groups: ``<repo>/conf``."""
+    return repo_root() / "conf"
+
+
+def cache_dir() -> Path:
+    """Recomputable data (e.g. convex decompositions): ``$DEXVIP_CACHE`` if set, else ``~/.cache/dexvip``."""
+    override = os.environ.get(CACHE_ENV)
+    if override:
+        return Path(override).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "dexvip"

@@ -1,0 +1,164 @@
+"""The 27 generated objects: geometry, affordance, physics, and the committed assets."""
+
+from __future__ import annotations
+
+import logging
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from dexvip.sim.objects import LIBRARY, ObjectError, library_dir, load_object, object_set
+from dexvip.sim.objects import __main__ as cli
+from dexvip.sim.objects import library, loader
+from dexvip.sim.objects.asset import MAX_PIECE_VERTICES, MAX_PIECES
+
+BUILT = {name: library.build(name) for name in LIBRARY}
+
+# Which side of the object its handle is on (x of the affordance points' centre): ContactDB's conventions.
+HANDLE_SIDE = {
+    "mug": +1, "pan": +1, "jug": +1, "kettle": +1, "saucepan": +1, "ladle": +1, "spoon": +1, "spatula": +1,
+    "hammer": +1, "knife": +1, "screwdriver": +1, "toothbrush": +1, "scissors": +1, "teapot": -1,
+}
+# Thin flat objects: the grip must be at least 1.5 cm thick.
+FLAT_GRIPS = ("knife", "spatula", "cell_phone", "scissors")
+# Handles that lie over the table: some part of the held region is raised by at least this much (m).
+RAISED_HANDLES = {
+    "hammer": 0.005, "knife": 0.003, "toothbrush": 0.003, "spatula": 0.008, "wrench": 0.003,
+    "pan": 0.02, "saucepan": 0.05, "ladle": 0.04, "spoon": 0.015,
+}
+
+
+@pytest.mark.parametrize("name", LIBRARY)
+def test_pieces_are_convex_solid_and_small(name):
+    asset = BUILT[name]
+    assert 1 <= len(asset.pieces) <= MAX_PIECES
+    for vertices in asset.pieces:
+        hull = ConvexHull(vertices)
+        assert len(hull.vertices) == len(vertices)  # every vertex is a hull vertex: the piece is its own hull
+        assert hull.volume > 1e-8  # > 10 mm^3
+        assert 4 <= len(vertices) <= MAX_PIECE_VERTICES
+
+
+@pytest.mark.parametrize("name", LIBRARY)
+def test_rests_on_table_centred_within_bounds(name):
+    asset = BUILT[name]
+    low, high = asset.bounds
+    assert abs(low[2]) < 1e-6
+    np.testing.assert_allclose((low[:2] + high[:2]) / 2.0, 0.0, atol=1e-6)
+    assert (asset.size[:2] <= 0.40).all() and asset.size[2] <= 0.30
+    assert (asset.size >= 0.0149).all()  # nothing thinner than a finger can pinch
+
+
+@pytest.mark.parametrize("name", LIBRARY)
+def test_affordance_points_on_outer_surface_of_region(name, union_distance, depth_inside):
+    asset = BUILT[name]
+    points = asset.affordance_points
+    assert points.shape == (20, 3) and np.isfinite(points).all()
+    assert len(np.unique(points, axis=0)) == 20
+    assert asset.affordance_region and asset.region_pieces
+    assert union_distance(points, asset.pieces).max() < 0.005
+    assert depth_inside(points, asset.pieces).max() < 0.001  # on the surface, not buried inside another piece
+    region = [asset.pieces[i] for i in asset.region_pieces]
+    assert union_distance(points, region).max() < 1e-4
+    spread = np.linalg.norm(points[:, None] - points[None], axis=-1).max()
+    assert spread > 0.3 * np.linalg.norm(np.ptp(np.concatenate(region), axis=0))  # spread over the region
+
+
+@pytest.mark.parametrize("name", sorted(HANDLE_SIDE))
+def test_handle_side_follows_contactdb(name):
+    asset = BUILT[name]
+    assert np.sign(asset.affordance_points[:, 0].mean()) == HANDLE_SIDE[name]
+
+
+@pytest.mark.parametrize("name", FLAT_GRIPS)
+def test_flat_objects_are_thick_enough_at_the_grip(name):
+    asset = BUILT[name]
+    for i in asset.region_pieces:
+        assert np.ptp(asset.pieces[i][:, 2]) >= 0.0145
+
+
+@pytest.mark.parametrize("name", sorted(RAISED_HANDLES))
+def test_lying_handles_are_raised(name):
+    asset = BUILT[name]
+    assert max(asset.pieces[i][:, 2].min() for i in asset.region_pieces) >= RAISED_HANDLES[name]
+
+
+@pytest.mark.parametrize("name", LIBRARY)
+def test_settles_on_a_plane_as_a_free_body(name, mujoco_free_body):
+    asset = BUILT[name]
+    model = mujoco_free_body(asset.pieces, drop_height=0.005)
+    data = mujoco.MjData(model)
+    for _ in range(int(1.5 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
+    assert model.body_mass[1] == pytest.approx(1.0)
+    rotation = data.xmat[1].reshape(3, 3)
+    lowest = min((vertices @ rotation.T + data.xpos[1])[:, 2].min() for vertices in asset.pieces)
+    assert lowest > -0.002  # did not sink into or fall through the plane
+    assert abs(data.qpos[2]) < 0.002  # came to rest at its canonical height: nothing tipped over
+    tilt = np.degrees(2.0 * np.arccos(min(1.0, abs(data.qpos[3]))))
+    assert tilt < 1.0
+    assert np.abs(data.qvel).max() < 0.05
+
+
+def test_object_sets():
+    assert len(object_set("all")) == 27 and set(object_set("all")) == set(LIBRARY)
+    assert len(object_set("contactdb")) == 16 and len(object_set("others")) == 11
+    assert not set(object_set("contactdb")) & set(object_set("others"))
+    assert set(object_set("quick")) <= set(LIBRARY) and 1 <= len(object_set("quick")) <= 5
+    assert len(object_set("smoke")) == 1 and object_set("smoke")[0] in LIBRARY
+    with pytest.raises(ObjectError, match="'tools'"):
+        object_set("tools")
+
+
+def _tree(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_generate_is_deterministic(tmp_path):
+    for run in ("a", "b"):
+        assert cli.main(["generate", "--out", str(tmp_path / run), "mug", "scissors"]) == 0
+    first, second = _tree(tmp_path / "a"), _tree(tmp_path / "b")
+    assert sorted(first) == sorted(second) and len(first) == 2 + 18 + 16
+    assert first == second
+
+
+def test_committed_assets_match_generator(tmp_path):
+    committed = library_dir()
+    assert committed.is_dir(), f"run: python -m dexvip.sim.objects generate (missing {committed})"
+    assert cli.main(["generate", "--out", str(tmp_path)]) == 0
+    generated, stored = _tree(tmp_path), _tree(committed)
+    assert sorted(stored) == sorted(generated)
+    differing = sorted(path for path in generated if generated[path] != stored[path])
+    assert not differing, f"assets/objects is stale; regenerate it: {differing[:5]}"
+    assert sum(len(data) for data in stored.values()) < 5_000_000
+
+
+def test_library_object_loads_from_assets_as_built():
+    asset = load_object("mug")
+    built = BUILT["mug"]
+    assert asset.source == "generated" and asset.name == "mug" and asset.affordance_region == "handle"
+    assert len(asset.pieces) == len(built.pieces)
+    for loaded, expected in zip(asset.pieces, built.pieces):
+        np.testing.assert_array_equal(loaded, expected)
+    np.testing.assert_array_equal(asset.affordance_points, built.affordance_points)
+    assert asset.region_pieces == built.region_pieces
+
+
+def test_missing_asset_folder_builds_in_memory_and_says_so_once(tmp_path, monkeypatch, caplog):
+    monkeypatch.setenv("DEXVIP_ASSETS", str(tmp_path))
+    monkeypatch.setattr(loader, "_reported_missing", set())
+    with caplog.at_level(logging.WARNING, logger="dexvip.sim.objects.loader"):
+        first = load_object("apple")
+        load_object("apple")
+    messages = [record.getMessage() for record in caplog.records]
+    assert len(messages) == 1 and "'apple'" in messages[0] and "in memory" in messages[0]
+    np.testing.assert_array_equal(first.affordance_points, BUILT["apple"].affordance_points)
+
+
+def test_assets_are_read_only():
+    asset = BUILT["apple"]
+    with pytest.raises(ValueError):
+        asset.pieces[0][0, 0] = 1.0

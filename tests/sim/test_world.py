@@ -1,0 +1,167 @@
+"""The composer world: every object runs, contacts and flags are right, yaws and affordance points behave."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import pytest
+import trimesh
+
+from dexvip.envs.factory import load_assets, make_world
+from dexvip.sim import adroit_model
+from dexvip.sim.objects import LIBRARY, load_object
+from dexvip.sim.task import SimulationError
+from tests.conftest import compose_config, requires_render
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return compose_config("objects=all")
+
+
+@pytest.fixture(scope="module")
+def world_all(cfg):
+    return make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+
+
+def _box_asset(name="box", size=(0.06, 0.06, 0.12), drop=0.0):
+    box = trimesh.creation.box(size)
+    box.apply_translation((0, 0, size[2] / 2 - drop))
+    return dataclasses.replace(
+        load_object("apple"), name=name, pieces=(np.asarray(box.vertices),), affordance_points=np.asarray(box.vertices[:8]).repeat(3, 0)[:20]
+    )
+
+
+def test_all_27_objects_build_reset_and_run_without_warnings(world_all):
+    env = world_all
+    assert len(env.task.objects.names) == len(LIBRARY) == 27
+    rng = np.random.default_rng(0)
+    physics = env.physics
+    compiled = physics.model.ptr
+    for index, name in enumerate(env.task.objects.names):
+        env.task.select_next_episode(index, None)
+        timestep = env.reset()
+        steps = 0
+        while not timestep.last():
+            timestep = env.step(rng.uniform(-1, 1, 30))
+            steps += 1
+        assert steps == 200, name
+        assert np.isfinite(physics.data.qpos).all(), name
+        assert physics.data.warning.number.sum() == 0, f"{name}: MuJoCo warnings {physics.data.warning.number}"
+        assert env.task.quantities.object_name == name
+    # Switching objects never recompiled the model.
+    assert env.physics.model.ptr is compiled
+
+
+def test_object_switching_reset_is_fast(world_all):
+    env = world_all
+    start = time.perf_counter()
+    for index in range(10):
+        env.task.select_next_episode(index, 0.0)
+        env.reset()
+    assert (time.perf_counter() - start) / 10 < 0.02  # a recompile costs 60-80 ms
+
+
+def test_yaws_cover_0_to_180_degrees(cfg):
+    env = make_world(cfg.env, cfg.obs, load_assets(compose_config("objects=smoke").objects), seed=1)
+    yaws = []
+    for _ in range(200):
+        env.reset()
+        yaws.append(np.rad2deg(env.task.episode_yaw))
+        w, x, y, z = env.task.quantities.object_quat
+        assert np.isclose(np.rad2deg(2 * np.arctan2(z, w)) % 360, yaws[-1] % 360, atol=1e-3)
+    yaws = np.array(yaws)
+    assert yaws.min() >= 0 and yaws.max() <= 180
+    assert yaws.min() < 10 and yaws.max() > 170
+    assert np.histogram(yaws, bins=4, range=(0, 180))[0].min() > 25
+
+
+def test_affordance_points_move_with_the_object(cfg):
+    env = make_world(cfg.env, cfg.obs, [load_object("mug")], seed=0)
+    env.reset()
+    task, physics = env.task, env.physics
+    local = task.objects.affordance_points_local()
+    yaw = 0.7
+    quat = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
+    position = np.array([0.05, -0.03, 0.3])
+    task.objects.set_pose(physics, position, quat)
+    physics.forward()
+    task.after_step(physics, None)
+    rotation = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    np.testing.assert_allclose(task.quantities.aff_points, position + local @ rotation.T, atol=1e-9)
+    hand = task.quantities.hand_points
+    expected = np.linalg.norm(hand[:, None] - task.quantities.aff_points[None], axis=-1)
+    np.testing.assert_allclose(task.quantities.hand_aff_dist, expected)
+
+
+def _place_at_site(env, site_name, depth):
+    """Put the object (a box) so that its top face is ``depth`` (m) above the bottom of a hand site."""
+    physics = env.physics
+    site = physics.named.data.site_xpos[f"adroit/{site_name}"]
+    env.task.objects.set_pose(physics, np.array([site[0], site[1], site[2] - 0.12 + depth]), np.array([1.0, 0, 0, 0]))
+    physics.forward()
+    env.task.after_step(physics, None)
+    return env.task.quantities
+
+
+def test_touch_fires_when_a_fingertip_presses_the_object(cfg):
+    # A narrow column under the index fingertip only.
+    env = make_world(cfg.env, cfg.obs, [_box_asset(size=(0.015, 0.015, 0.12))], seed=0)
+    env.reset()
+    assert not env.task.quantities.touch.any()
+    q = _place_at_site(env, "Tch_fftip", depth=-0.002)
+    index = adroit_model.TOUCH_SITES.index("Tch_fftip")
+    assert q.touch[index]
+    assert q.touch_fraction == pytest.approx(q.touch.sum() / 21)
+    assert q.touch.sum() == 1, "only the pressed fingertip's sensor fires"
+
+
+def test_grasp_and_lift_flags_on_constructed_states(cfg):
+    env = make_world(cfg.env, cfg.obs, [_box_asset(size=(0.015, 0.015, 0.12))], seed=0)
+    env.task.select_next_episode(0, 0.0)
+    env.reset()
+    physics, task = env.physics, env.task
+    physics.step(50)  # the object settles the 0.5 mm it was dropped from
+    task.after_step(physics, None)
+    resting = task.quantities
+    assert resting.object_table_contact and not resting.hand_object_contact
+    assert not resting.grasped and not resting.lifted
+    # Held in the air: the box pressed against a fingertip, far above the table.
+    held = _place_at_site(env, "Tch_mftip", depth=-0.002)
+    assert held.hand_object_contact and not held.object_table_contact and not held.hand_table_contact
+    assert held.grasped and held.lifted
+    # The same grasp with the hand touching the table: grasped, not lifted. A small table block is raised
+    # under the forearm.
+    table = physics.named.model.geom_pos["table_top"].copy()
+    table_size = physics.named.model.geom_size["table_top"].copy()
+    forearm_bottom = physics.named.data.geom_xpos["adroit/C_forearm1"].copy()
+    physics.named.model.geom_size["table_top"] = (0.03, 0.03, 0.025)
+    physics.named.model.geom_pos["table_top"] = (forearm_bottom[0], forearm_bottom[1], forearm_bottom[2] - 0.05 - 0.025 + 0.002)
+    on_table = _place_at_site(env, "Tch_mftip", depth=-0.002)
+    assert on_table.hand_table_contact and on_table.grasped and not on_table.lifted
+    physics.named.model.geom_pos["table_top"] = table
+    physics.named.model.geom_size["table_top"] = table_size
+
+
+def test_an_object_starting_inside_the_table_is_an_error_naming_it(cfg):
+    env = make_world(cfg.env, cfg.obs, [_box_asset(name="sunken_box", drop=0.01)], seed=0)
+    with pytest.raises(SimulationError, match="sunken_box"):
+        env.reset()
+
+
+@requires_render
+def test_visual_observables_have_documented_shapes_and_see_the_object():
+    cfg = compose_config("objects=smoke", "obs=visual")
+    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    observation = env.reset().observation
+    size = cfg.obs.image_size
+    assert observation["rgb"].shape == (3, size, size) and observation["rgb"].dtype == np.uint8
+    assert observation["depth"].shape == (1, size, size) and observation["depth"].dtype == np.float32
+    assert observation["aff_map"].shape == (1, size, size)
+    assert set(np.unique(observation["aff_map"])) <= {0.0, 1.0}
+    assert observation["aff_map"].sum() > 0, "the object at the table centre is in the hand camera's view"
+    # Depth is metric: the table lies between 0.2 and 2 m from the camera.
+    assert 0.2 < np.median(observation["depth"]) < 2.0
+    assert observation["rgb"].std() > 5
