@@ -19,12 +19,20 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> Path:
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
+    # mkstemp creates the file 0600: give it the mode an ordinary write would (the old file's, else umask's).
+    if target.exists():
+        mode = target.stat().st_mode & 0o777
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
     handle, temp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         with os.fdopen(handle, "wb") as stream:
             stream.write(data)
             stream.flush()
             os.fsync(stream.fileno())
+        os.chmod(temp_name, mode)
         os.replace(temp_name, target)
     except BaseException:
         Path(temp_name).unlink(missing_ok=True)
@@ -65,6 +73,11 @@ class Summary:
         self.skipped.append((item, reason))
         if self.echo is not None:
             self.echo(f"skipped {item}: {reason}")
+
+    def note(self, message: str) -> None:
+        """Information about an item that was processed (e.g. a video's detection count)."""
+        if self.echo is not None:
+            self.echo(f"note {message}")
 
     def text(self) -> str:
         lines = [f"{self.stage}: processed {self.processed}, skipped {len(self.skipped)}"]
