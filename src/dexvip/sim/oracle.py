@@ -41,7 +41,7 @@ FINGERS = ("FF", "MF", "RF", "LF")
 THUMB_JOINTS = ("THJ4", "THJ3", "THJ2", "THJ1", "THJ0")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class OracleParams:
     """Phase ends as fractions of the episode; lengths in metres (world z, or along the grasp axis); headings
     in radians from world +y (the fingers' rest direction) towards +x; joint targets in radians."""
@@ -49,15 +49,17 @@ class OracleParams:
     approach_end: float = 0.25
     descend_end: float = 0.45
     fingers_end: float = 0.6
-    thumb_start: float = 0.6
-    thumb_end: float = 0.7
+    # The thumb closes to its opposed pose during the descent, behind the object; the fingers close after.
+    thumb_start: float = 0.25
+    thumb_end: float = 0.45
+    lift_start: float = 0.7
     lift_end: float = 0.9
     hover_height: float = 0.1
     grasp_height: float = 0.0
     # The grasp site goes this far behind the grasp point along the heading, plus ``depth_offset`` times the
     # region's half-depth along the heading: the thumb closes behind the object, the fingers reach beyond it.
     back_offset: float = 0.0
-    depth_offset: float = 0.0
+    depth_offset: float = 1.0
     lift_height: float = 0.15
     # The grasp site sits this far below the palm's surface: the grasp point is kept at least this far below
     # the object's top, so the palm can reach it without pushing the object down.
@@ -69,7 +71,8 @@ class OracleParams:
     half_hand_width: float = 0.04
     heading_step: float = 0.05
     reach_tolerance: float = 0.005
-    finger_close: float = 1.4
+    # Closed finger joints: knuckle (J2), middle (J1) and tip (J0) flexion.
+    finger_close: tuple[float, float, float] = (1.4, 1.4, 1.4)
     thumb_open: tuple[float, float, float, float, float] = (0.4, 0.2, 0.0, 0.0, 0.0)
     thumb_close: tuple[float, float, float, float, float] = (0.6, 1.2, 0.1, 0.4, -0.6)
 
@@ -242,8 +245,8 @@ class OraclePolicy:
         p = self._params
         targets = dict.fromkeys(adroit_model.JOINTS[len(IK_JOINTS):], 0.0)
         for finger in FINGERS:
-            for j in ("J2", "J1", "J0"):
-                targets[finger + j] = fingers * p.finger_close
+            for j, closed in zip(("J2", "J1", "J0"), p.finger_close):
+                targets[finger + j] = fingers * closed
         pose = np.asarray(p.thumb_open) + thumb * (np.asarray(p.thumb_close) - np.asarray(p.thumb_open))
         targets.update(zip(THUMB_JOINTS, pose))
         return np.array([targets[j] for j in adroit_model.JOINTS[len(IK_JOINTS):]])
@@ -264,7 +267,7 @@ class OraclePolicy:
         if t < p.descend_end:
             arm = above + ramp(p.approach_end, p.descend_end) * (at - above)
         else:
-            arm = at + ramp(p.thumb_end, p.lift_end) * (lifted - at)
+            arm = at + ramp(p.lift_start, p.lift_end) * (lifted - at)
         hand = self._hand_targets(ramp(p.descend_end, p.fingers_end), ramp(p.thumb_start, p.thumb_end))
         return self._task.action_from_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
 
