@@ -20,3 +20,4 @@ ppo:
   critic_coeff: 0.5
   max_grad_norm: 0.5
   normalize_advantage: true
+  reward_scale: 1.0

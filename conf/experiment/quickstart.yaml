@@ -1,12 +1,27 @@
 # @package _global_
 # The README's main job: CPU, a few objects, state observations, about 30 minutes on 2 cores,
 # then a short evaluation and a summary.
+#
+# What makes it learn on a CPU budget (none of it simplifies the task): 2 processes x 10 worlds each
+# (TorchRL's per-step cost shared by 10 worlds), observation normalisation, a learned action std that
+# starts at 0.5 (the paper's fixed unit variance saturates half of the [-1, 1] action range with noise),
+# a larger learning rate than the paper's 150M-frame 5e-5, and rewards scaled for the critic (episode
+# returns of hundreds otherwise dominate the encoder it shares with the actor).
 defaults:
   - override /objects: quick
   - override /obs: state
 
 collector:
-  total_frames: 1000000
+  total_frames: 3000000
   frames_per_batch: 4000
   workers: 2
   worlds_per_worker: 10
+agent:
+  model:
+    learned_std: true
+    init_std: 0.5
+  ppo:
+    lr: 1.0e-4
+    minibatches: 4
+    reward_scale: 0.05
+checkpoint_interval: 200000

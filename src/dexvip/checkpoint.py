@@ -9,10 +9,12 @@ from typing import Any
 
 import torch
 
+from dexvip.errors import UserError
+
 CHECKPOINT_VERSION = 1
 
 
-class CheckpointError(RuntimeError):
+class CheckpointError(UserError):
     """A checkpoint that is missing, torn, or does not fit the run that loads it."""
 
 

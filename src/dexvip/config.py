@@ -130,6 +130,8 @@ class PPOConfig:
     critic_coeff: float = MISSING
     max_grad_norm: float = MISSING
     normalize_advantage: bool = True
+    # Rewards are multiplied by this before GAE: keeps value targets O(1-10) for the critic.
+    reward_scale: float = 1.0
 
 
 @dataclasses.dataclass

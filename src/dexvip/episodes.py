@@ -32,7 +32,9 @@ def episode_stats(batch: TensorDictBase, window: int) -> EpisodeStats:
     done = nxt["done"].squeeze(-1).numpy()
     grasped = nxt["grasped"].squeeze(-1).numpy()
     lifted = nxt["lifted"].squeeze(-1).numpy()
-    reward = nxt["reward"].squeeze(-1).numpy()
+    # RewardSum's running total is the reward as defined (before any scaling for the critic).
+    summed = "episode_reward" in nxt.keys()
+    reward = (nxt["episode_reward"] if summed else nxt["reward"]).squeeze(-1).numpy()
     diverged = nxt["diverged"].squeeze(-1).numpy()
     objects = flat["object_index"].squeeze(-1).numpy()
     step_count = nxt["step_count"].squeeze(-1).numpy() if "step_count" in nxt.keys() else None
@@ -51,7 +53,7 @@ def episode_stats(batch: TensorDictBase, window: int) -> EpisodeStats:
             tail = grasped[row, max(start, end + 1 - window) : end + 1]
             rows["success"].append(len(tail) == window and bool(tail.all()) and not diverged[row, end])
             rows["lifted"].append(bool(lifted[row, end]))
-            rows["reward"].append(float(reward[row, segment].sum()))
+            rows["reward"].append(float(reward[row, end] if summed else reward[row, segment].sum()))
             rows["length"].append(end + 1 - start)
             rows["diverged"].append(bool(diverged[row, end]))
             rows["object_index"].append(int(objects[row, start]))

@@ -16,6 +16,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; worker processes inherit it
 
+import copy
 import json
 import logging
 import random
@@ -37,6 +38,7 @@ from dexvip.cli import prepare_argv
 from dexvip.config import register_configs
 from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
+from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 
 log = logging.getLogger("dexvip.train")
@@ -79,8 +81,11 @@ class Trainer:
         self.frames = 0
         self.iteration = 0
         self.elapsed = 0.0
+        self._resume_env_state = None
         if state is not None:
             self._restore(state)
+            # A copy: VecNormV2 adopts the loaded tensors and updates them in place.
+            self._resume_env_state = copy.deepcopy(state["env_transform"])
         self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
         self._stop_signal: int | None = None
 
@@ -97,6 +102,7 @@ class Trainer:
         try:
             self.loss.load_state_dict(state["loss"])
             self.optimizer.load_state_dict(state["optimizer"])
+            # Checked now, applied again once the collector exists (see ``train``).
             self.env.transform.load_state_dict(state["env_transform"])
         except (RuntimeError, KeyError, ValueError) as error:
             raise CheckpointError(
@@ -154,7 +160,13 @@ class Trainer:
             total_frames=remaining,
             reset_at_each_iter=True,
             device=cfg.device,
+            # The policy is feed-forward: no InitTracker or other policy transforms to add.
+            auto_register_policy_transforms=False,
         )
+        if self._resume_env_state is not None:
+            # Building the collector reset the env, which fed the normaliser one more observation than the
+            # interrupted run had seen at this point: put its statistics back.
+            self.env.transform.load_state_dict(copy.deepcopy(self._resume_env_state))
         self._reseed()
         bar = tqdm(total=total, initial=self.frames, unit="frame", disable=not cfg.logger.progress_bar, dynamic_ncols=True)
         minibatch_size = cfg.collector.frames_per_batch // cfg.agent.ppo.minibatches
@@ -177,7 +189,10 @@ class Trainer:
                 self.metrics.write(record)
                 bar.update(batch.numel())
                 bar.set_postfix(fps=f"{record['fps']:.0f}", success=f"{record['success_rate']:.2f}")
-                if self.frames - last_checkpoint >= cfg.checkpoint_interval:
+                # Saved inside the loop, never after it: an exhausted collector may reset its env once more,
+                # which would put one observation too many into the saved normaliser statistics.
+                finished = self.frames >= total or self._stop_signal is not None
+                if finished or self.frames - last_checkpoint >= cfg.checkpoint_interval:
                     self.save()
                     last_checkpoint = self.frames
                 if self._stop_signal is not None:
@@ -185,8 +200,10 @@ class Trainer:
                     break
                 self._reseed()
                 tick = time.perf_counter()
+        except BaseException:
+            self.save()  # an error mid-run: keep what was learned
+            raise
         finally:
-            self.save()
             bar.close()
             collector.shutdown()
             for s, handler in previous.items():
@@ -236,6 +253,13 @@ class Trainer:
 
 def run(cfg: DictConfig) -> float:
     """One training run in Hydra's run (or sweep job) directory; returns the final success rate."""
+    try:
+        return _run(cfg)
+    except UserError as error:
+        raise SystemExit(f"error: {error}") from None
+
+
+def _run(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     trainer = Trainer(cfg, run_dir)
     try:

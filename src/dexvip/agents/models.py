@@ -39,6 +39,8 @@ from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 
+from dexvip.errors import UserError
+
 OBS_TYPES = ("state", "visual")
 # Observation layout of the env (see the design notes): key -> size of its last dimension.
 MOTOR_INPUTS = {"joint_pos": 30, "joint_vel": 30, "hand_aff_dist": 200, "touch": 21}
@@ -50,7 +52,7 @@ ACTOR_HEAD_GAIN = 0.01
 CRITIC_HEAD_GAIN = 1.0
 
 
-class ModelConfigError(ValueError):
+class ModelConfigError(UserError):
     """A model configuration value is invalid."""
 
 

@@ -18,11 +18,13 @@ from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from dexvip.errors import UserError
+
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 DIAGNOSTICS = ("entropy", "kl_approx", "clip_fraction", "explained_variance")
 
 
-class PPOConfigError(ValueError):
+class PPOConfigError(UserError):
     """A PPO setting is invalid."""
 
 

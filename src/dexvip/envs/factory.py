@@ -7,7 +7,7 @@ import functools
 from collections.abc import Sequence
 
 import torch
-from torchrl.envs import Compose, ParallelEnv, RewardSum, StepCounter, TransformedEnv, VecNormV2
+from torchrl.envs import Compose, ParallelEnv, RewardScaling, RewardSum, StepCounter, TransformedEnv, VecNormV2
 
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import make_noise_transforms
@@ -130,10 +130,17 @@ def make_env(cfg, workers: int, worlds_per_worker: int, seed: int, normalize: bo
         )
     else:
         base = make_base_env(cfg, worlds_per_worker, seed)
+    env = TransformedEnv(base, make_env_transforms(cfg, normalize))
+    env.set_seed(seed)
+    return env
+
+
+def make_env_transforms(cfg, normalize: bool) -> Compose:
+    """The transforms ``make_env`` puts on its base env (noise, normalisation, episode reward and length), for
+    envs built around ``make_base_env`` directly (evaluation: rescaled or reweighted objects, in process)."""
     transforms = list(make_noise_transforms(cfg.noise, obs=cfg.obs.name))
     if normalize:
         transforms.append(VecNormV2(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4))
-    transforms += [RewardSum(), StepCounter()]
-    env = TransformedEnv(base, Compose(*transforms))
-    env.set_seed(seed)
-    return env
+    # The episode reward is summed before scaling: logs and metrics read the reward as defined.
+    transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
+    return Compose(*transforms)

@@ -43,10 +43,12 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
+from dexvip.errors import UserError
+
 OBS_TYPES = ("state", "visual")
 
 
-class NoiseConfigError(ValueError):
+class NoiseConfigError(UserError):
     """A noise parameter is out of its range."""
 
 

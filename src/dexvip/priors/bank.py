@@ -127,7 +127,7 @@ class HumanHand:
         }
 
     @classmethod
-    def from_json(cls, payload: dict, where: str) -> "HumanHand":
+    def from_json(cls, payload: dict, where: str) -> HumanHand:
         try:
             if payload["version"] != HUMAN_HAND_VERSION:
                 raise InputError(f"{where}: human hand file version {payload['version']!r}, expected 1")

@@ -14,13 +14,14 @@ import dataclasses
 import kmedoids
 import numpy as np
 
+from dexvip.errors import UserError
 from dexvip.sim.adroit_model import HAND_JOINTS, JOINTS
 
 MIN_POSES = 3
 HAND_JOINT_INDEX = np.array([JOINTS.index(name) for name in HAND_JOINTS])
 
 
-class TooFewPoses(ValueError):
+class TooFewPoses(UserError):
     """Fewer poses than clustering needs."""
 
 

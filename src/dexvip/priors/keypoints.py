@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dexvip.errors import UserError
+
 NUM_KEYPOINTS = 21
 
 KEYPOINT_NAMES = (
@@ -58,7 +60,7 @@ BONES = tuple((PARENTS[child], child) for child in range(1, NUM_KEYPOINTS))
 SMPLX_TO_MEDIAPIPE = (0, 13, 14, 15, 16, 1, 2, 3, 17, 4, 5, 6, 18, 10, 11, 12, 19, 7, 8, 9, 20)
 
 
-class KeypointError(ValueError):
+class KeypointError(UserError):
     """A keypoint array that is not a usable hand pose (shape, NaN, degenerate palm)."""
 
 

@@ -54,7 +54,7 @@ class RetargetedPoses:
         return write_with_buffer(path, lambda buffer: np.savez_compressed(buffer, **arrays))
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "RetargetedPoses":
+    def load(cls, path: str | os.PathLike) -> RetargetedPoses:
         path = Path(path)
         if not path.is_file():
             raise InputError(f"{path}: poses file not found")

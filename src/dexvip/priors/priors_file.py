@@ -25,12 +25,13 @@ import dataclasses
 import json
 import math
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
+from dexvip.errors import UserError
 from dexvip.priors.io import write_json_atomic
 from dexvip.priors.keypoints import KEYPOINT_NAMES, NUM_KEYPOINTS
 from dexvip.sim.adroit_model import JOINTS
@@ -38,7 +39,7 @@ from dexvip.sim.adroit_model import JOINTS
 PRIORS_VERSION = 1
 
 
-class PriorsFileError(ValueError):
+class PriorsFileError(UserError):
     """A priors file that cannot be read, or an object it does not hold; the message is one line."""
 
 

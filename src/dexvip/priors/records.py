@@ -31,11 +31,12 @@ import os
 import pickle
 import re
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
+from dexvip.errors import UserError
 from dexvip.priors.io import write_with_buffer
 from dexvip.priors.keypoints import (
     MIDDLE_MCP,
@@ -51,7 +52,7 @@ RECORDS_FORMAT_VERSION = 1
 FRANKMOCAP_JOINT_ORDERS = ("openpose", "smplx")
 
 
-class InputError(ValueError):
+class InputError(UserError):
     """An input item (file, frame, object) that cannot be used; the message is one line naming it."""
 
 

@@ -6,7 +6,8 @@ from dm_control import composer, mjcf
 
 
 class TableArena(composer.Arena):
-    """A 0.9 m x 0.9 m table (the DAPG relocate table) with its top at z = 0, centred at the world origin.
+    """A 0.9 m x 0.9 m table (the DAPG relocate table) with its top at z = 0, centred at the world origin, and
+    a 4 cm rim along its edges.
 
     Rendering is set up for speed on CPU: no shadows, no reflections, a small offscreen buffer.
     """
@@ -43,6 +44,16 @@ class TableArena(composer.Arena):
             "geom", name="table_top", type="box", size=(0.45, 0.45, 0.025), pos=(0, 0, -0.025),
             friction=table_friction, material=table_material,
         )
+        # A low rim along the table's edges keeps a pushed object on the table: an object that falls to the
+        # floor makes the affordance distance (and so R_aff) grow without bound and derails learning.
+        half, rim_height, rim_thickness = 0.45, 0.04, 0.01
+        for i, (x, y, sx, sy) in enumerate(
+            ((half, 0, rim_thickness, half), (-half, 0, rim_thickness, half), (0, half, half, rim_thickness), (0, -half, half, rim_thickness))
+        ):
+            self._table.add(
+                "geom", name=f"table_rim_{i}", type="box", size=(sx, sy, rim_height / 2), pos=(x, y, rim_height / 2),
+                friction=table_friction, material=table_material,
+            )
         self._mjcf_root.worldbody.add(
             "light", name="top_light", pos=(0, -0.5, 2.0), dir=(0, 0.25, -1), directional=True, castshadow=False,
             diffuse=(0.6, 0.6, 0.6),
@@ -54,3 +65,8 @@ class TableArena(composer.Arena):
     @property
     def table_top(self) -> mjcf.Element:
         return self._table_top
+
+    @property
+    def table_geoms(self) -> list[mjcf.Element]:
+        """The table top and its rim: contact with any of them is contact with the table."""
+        return [g for g in self._table.find_all("geom") if g.name == "table_top" or g.name.startswith("table_rim")]

@@ -13,11 +13,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 
-import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
 
+from dexvip.errors import UserError
 from dexvip.sim.arena import TableArena
 from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics, ObjectSet
@@ -31,7 +31,7 @@ for _flag, (_a, _b) in enumerate(((_HAND, _OBJECT), (_OBJECT, _TABLE), (_HAND, _
     _PAIR_FLAGS[_a, _b, _flag] = _PAIR_FLAGS[_b, _a, _flag] = True
 
 
-class SimulationError(RuntimeError):
+class SimulationError(UserError):
     """The world cannot start an episode (e.g. an object intersecting or falling through the table)."""
 
 
@@ -152,7 +152,7 @@ class GraspTask(composer.Task):
         hand_geoms = physics.bind(self._hand.collision_geoms).element_id
         self._geom_category = np.full(physics.model.ngeom, _OTHER, dtype=np.int8)
         self._geom_category[hand_geoms] = _HAND
-        self._geom_category[physics.bind(self._arena.table_top).element_id] = _TABLE
+        self._geom_category[physics.bind(self._arena.table_geoms).element_id] = _TABLE
         self._object_geom_ids = self._objects.all_geom_ids(physics)
         self._touch_adr = np.asarray(physics.bind(self._hand.touch_sensors).adr)
         self._hand_point_ids = np.asarray(physics.bind(self._hand.hand_point_sites).element_id)

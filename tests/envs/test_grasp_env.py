@@ -1,0 +1,79 @@
+"""The TorchRL view of the world: specs, seeding, per-term rewards, physics blow-ups."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from dexvip.envs.factory import make_base_env, make_env
+from tests.conftest import compose_config
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return compose_config("experiment=smoke", "reward=full", "objects=quick")
+
+
+def _rollout(env, actions):
+    td = env.reset()
+    frames = []
+    for action in actions:
+        td["action"] = action
+        td = env.step(td)
+        frames.append(td["next"].clone())
+        td = td["next"]
+    return torch.stack(frames)
+
+
+def test_specs_of_the_base_env_and_the_noisy_normalised_env(cfg):
+    check_env_specs(make_base_env(cfg, 3, seed=0))
+    check_env_specs(make_env(compose_config("experiment=smoke", "noise=heavy"), 1, 2, seed=0, normalize=True))
+
+
+def test_same_seed_same_rollout_other_seed_other_rollout(cfg):
+    actions = torch.rand(30, 3, 30, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    first = _rollout(make_base_env(cfg, 3, seed=5), actions)
+    again = _rollout(make_base_env(cfg, 3, seed=5), actions)
+    other = _rollout(make_base_env(cfg, 3, seed=6), actions)
+    assert torch.equal(first["joint_pos"], again["joint_pos"])
+    assert torch.equal(first["reward"], again["reward"])
+    assert torch.equal(first["episode_yaw_rad"], again["episode_yaw_rad"])
+    assert not torch.equal(first["episode_yaw_rad"], other["episode_yaw_rad"])
+    # The worlds of one batch differ from each other too.
+    assert len(set(first["episode_yaw_rad"][0].flatten().tolist())) == 3
+
+
+def test_reward_is_the_weighted_sum_of_its_logged_terms(cfg):
+    env = make_base_env(cfg, 2, seed=0)
+    td = _rollout(env, torch.zeros(5, 2, 30))
+    terms = td["reward_terms"]
+    assert set(terms.keys()) == {"succ", "aff", "touch", "pose"}
+    weights = cfg.reward
+    total = sum(getattr(weights, name) * terms[name] for name in terms.keys())
+    torch.testing.assert_close(td["reward"], total)
+    assert (terms["aff"] < 0).all(), "the open hand starts away from the affordance region"
+
+
+def test_episode_object_and_yaw_can_be_chosen_at_reset(cfg):
+    env = make_base_env(cfg, 2, seed=0)
+    td = env.reset(env.reset().update({"episode_object": torch.tensor([[2], [1]]), "episode_yaw": torch.tensor([[0.5], [1.0]])}))
+    assert td["object_index"].flatten().tolist() == [2, 1]
+    torch.testing.assert_close(td["episode_yaw_rad"].flatten(), torch.tensor([0.5, 1.0]))
+
+
+def test_a_physics_blow_up_truncates_the_episode_and_is_flagged(cfg):
+    env = make_base_env(cfg, 2, seed=0)
+    td = env.reset()
+    env.composer_envs[0].physics.data.qvel[:] = np.nan
+    td["action"] = torch.zeros(2, 30)
+    out = env.step(td)["next"]
+    assert out["diverged"].flatten().tolist() == [True, False]
+    assert out["truncated"].flatten().tolist() == [True, False]
+    assert out["terminated"].flatten().tolist() == [False, False]
+    assert out["reward"][0].item() == 0.0
+    assert torch.isfinite(out["joint_vel"]).all()
+    # The next reset starts a clean episode in the blown-up world.
+    again = env.reset(out.set("_reset", out["done"]))
+    assert not again["diverged"].any() and torch.isfinite(again["joint_pos"]).all()

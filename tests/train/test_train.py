@@ -1,0 +1,89 @@
+"""``python -m dexvip.train``: end to end, seeds, exact resume, bad overrides."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dexvip.checkpoint import load_checkpoint
+
+REPO = Path(__file__).resolve().parents[2]
+# Fields that depend on the machine's speed, not on the data.
+TIMING = {"wall_seconds", "fps", "collect_fps"}
+
+
+def train(*overrides: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HYDRA_FULL_ERROR": "0"}
+    return subprocess.run(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", *overrides],
+        cwd=REPO, capture_output=True, text=True, timeout=timeout, env=env,
+    )
+
+
+def records(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def data_fields(record: dict) -> dict:
+    return {k: v for k, v in record.items() if k not in TIMING}
+
+
+@pytest.mark.slow
+def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
+    result = train(f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    rows = records(tmp_path)
+    assert [r["frames"] for r in rows] == [200, 400]
+    for key in ("fps", "episode_reward", "success_rate", "lift_rate", "loss_objective", "loss_critic",
+                "kl_approx", "clip_fraction", "explained_variance", "reward_succ", "reward_aff", "reward_pose"):
+        assert key in rows[-1], key
+    state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert state["frames"] == 400 and state["iteration"] == 2
+    assert state["config"]["seed"] == 0 and "env_transform" in state and "optimizer" in state
+    assert (tmp_path / ".hydra" / "config.yaml").is_file()
+    assert "success=" in result.stdout.splitlines()[-1] or "train summary" in result.stdout
+
+
+@pytest.mark.slow
+def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    assert train(f"hydra.run.dir={whole}", "collector.total_frames=600", "eval.after_training=false").returncode == 0
+    first = train(f"hydra.run.dir={part}", "collector.total_frames=400", "eval.after_training=false")
+    assert first.returncode == 0, first.stderr[-2000:]
+    resumed = train(f"hydra.run.dir={part}", "collector.total_frames=600", "eval.after_training=false", "resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    uninterrupted, continued = records(whole), records(part)
+    assert [r["frames"] for r in continued] == [200, 400, 600]
+    assert data_fields(continued[-1]) == data_fields(uninterrupted[-1])
+
+
+@pytest.mark.slow
+def test_seed_range_makes_one_run_per_seed_with_different_results(tmp_path):
+    result = train("seed=0..1", f"hydra.sweep.dir={tmp_path}", "eval.after_training=false", "collector.total_frames=200")
+    assert result.returncode == 0, result.stderr[-2000:]
+    runs = sorted(p for p in tmp_path.iterdir() if p.is_dir() and (p / "metrics.jsonl").exists())
+    assert [p.name for p in runs] == ["0", "1"]
+    a, b = (records(p)[-1] for p in runs)
+    assert a["episode_reward"] != b["episode_reward"]
+
+
+def test_a_misspelt_override_fails_in_one_line_without_traceback(tmp_path):
+    result = train("agent.ppo.lrr=0.1", f"hydra.run.dir={tmp_path}")
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    assert "agent.ppo.lrr" in result.stderr
+
+
+def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
+    checkpoint = tmp_path / "checkpoints" / "last.pt"
+    checkpoint.parent.mkdir(parents=True)
+    checkpoint.write_bytes(b"not a checkpoint")
+    result = train(f"hydra.run.dir={tmp_path}", "resume=true")
+    assert result.returncode != 0
+    assert str(checkpoint) in result.stderr
+    assert "Traceback" not in result.stderr
