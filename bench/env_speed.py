@@ -88,7 +88,8 @@ def main() -> None:
     import gymnasium as gym
     import gymnasium_robotics  # noqa: F401  (registers the Adroit envs)
 
-    from dexvip.envs.factory import load_assets, make_base_env, make_world
+    from dexvip.envs.factory import make_base_env
+    from dexvip.sim.world import load_assets, make_world
 
     cfg = load_config(args.objects, visual=False)
     world = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)

@@ -101,6 +101,8 @@ class MethodConfig:
     description: str = ""
     bc_weight_initial: float = 0.0
     bc_weight_decay: float = 1.0
+    # Behaviour-cloning gradient steps on the demonstrations before reinforcement learning starts.
+    bc_pretrain_steps: int = 0
     demos: Optional[str] = None
 
 

@@ -29,17 +29,21 @@ import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
+from torchrl.envs import VecNormV2
 
 from dexvip import paths
+from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import make_actor_critic
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
 from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from dexvip.cli import prepare_argv
 from dexvip.config import register_configs
+from dexvip.demos import load_demos, normalized
 from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
+from dexvip.sim.world import load_assets
 
 log = logging.getLogger("dexvip.train")
 
@@ -86,8 +90,36 @@ class Trainer:
             self._restore(state)
             # A copy: VecNormV2 adopts the loaded tensors and updates them in place.
             self._resume_env_state = copy.deepcopy(state["env_transform"])
+        self.bc_term = self._make_bc_term() if cfg.method.bc_weight_initial > 0 else None
         self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
         self._stop_signal: int | None = None
+
+    def _make_bc_term(self) -> BehaviourCloningTerm:
+        """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
+        method = self.cfg.method
+        demos = load_demos(method.demos, load_assets(self.cfg.objects))
+        for target, source in demos.source_of.items():
+            if target != source:
+                log.info("DAPG: no demonstrations of %s, using those of %s", target, source)
+        vecnorm = next((t for t in self.env.transform if isinstance(t, VecNormV2)), None)
+        size = self.cfg.collector.frames_per_batch // self.cfg.agent.ppo.minibatches
+
+        def sample():
+            frames = demos.sample(size)
+            return normalized(frames, vecnorm) if vecnorm is not None else frames
+
+        return BehaviourCloningTerm(
+            self.actor, sample, lambda: dapg_weight(method.bc_weight_initial, method.bc_weight_decay, self.iteration)
+        )
+
+    def _pretrain_bc(self, steps: int) -> None:
+        """DAPG's optional behaviour-cloning phase: ``steps`` Adam steps on the (weighted) BC term alone."""
+        for _ in range(steps):
+            loss = self.bc_term()["loss_bc"]
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+        log.info("DAPG: behaviour-cloning pre-training, %d steps, NLL %.3f", steps, self.bc_term.pop_nll())
 
     # ----- checkpoints --------------------------------------------------------------------------------
     def _load_resume_state(self) -> dict | None:
@@ -167,6 +199,8 @@ class Trainer:
             # Building the collector reset the env, which fed the normaliser one more observation than the
             # interrupted run had seen at this point: put its statistics back.
             self.env.transform.load_state_dict(copy.deepcopy(self._resume_env_state))
+        if self.bc_term is not None and self.iteration == 0 and cfg.method.bc_pretrain_steps:
+            self._pretrain_bc(cfg.method.bc_pretrain_steps)
         self._reseed()
         bar = tqdm(total=total, initial=self.frames, unit="frame", disable=not cfg.logger.progress_bar, dynamic_ncols=True)
         minibatch_size = cfg.collector.frames_per_batch // cfg.agent.ppo.minibatches
@@ -178,8 +212,12 @@ class Trainer:
                 collect_seconds = time.perf_counter() - tick
                 update_tick = time.perf_counter()
                 losses = ppo_update(
-                    self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm
+                    self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm,
+                    auxiliary=self.bc_term,
                 )
+                if self.bc_term is not None:
+                    losses["bc_nll"] = self.bc_term.pop_nll()
+                    losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)
                 update_seconds = time.perf_counter() - update_tick
                 self.frames += batch.numel()
                 self.iteration += 1

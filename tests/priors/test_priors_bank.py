@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from conftest import ASSETS
 
 from dexvip.priors.bank import (
     GRASP_TEMPLATES,
@@ -13,8 +14,6 @@ from dexvip.priors.bank import (
 )
 from dexvip.priors.keypoints import BONES, FINGER_CHAINS, bone_lengths
 from dexvip.priors.records import load_records
-
-from conftest import ASSETS
 
 OPTIONS = BankOptions(samples_per_object=26, outlier_fraction=0.2, angle_noise_deg=5.0, size_spread=0.08,
                       keypoint_noise_m=0.0005, seed=0)

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import ASSETS, HUMAN_HAND_DIR
 
 from dexvip.priors.__main__ import main
 from dexvip.priors.bank import GRASP_TEMPLATES, hand_keypoints
@@ -11,8 +12,6 @@ from dexvip.priors.estimate import mediapipe_available
 from dexvip.priors.keypoints import mirror
 from dexvip.priors.priors_file import load_priors
 from dexvip.priors.records import load_records
-
-from conftest import ASSETS, HUMAN_HAND_DIR
 
 
 def _folder_of_keypoint_files(root, human_hand):

@@ -8,12 +8,11 @@ max 10.3 mm), bone lengths within 1.4 mm on average. Every frame (as the referen
 
 import numpy as np
 import pytest
+from conftest import HUMAN_HAND_DIR
 
 from dexvip.priors.estimate import EstimationOptions, MediaPipeEstimator, collect_records, mediapipe_available
 from dexvip.priors.io import Summary
 from dexvip.priors.keypoints import bone_lengths, canonicalise
-
-from conftest import HUMAN_HAND_DIR
 
 VIDEO = HUMAN_HAND_DIR / "video_right_hand.mp4"
 

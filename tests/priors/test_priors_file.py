@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ASSETS
 
 from dexvip.priors.bank import OBJECTS
 from dexvip.priors.priors_file import (
@@ -14,8 +15,6 @@ from dexvip.priors.priors_file import (
     write_priors,
 )
 from dexvip.sim.adroit_model import JOINTS
-
-from conftest import ASSETS
 
 
 def _prior(name, rng):

@@ -28,8 +28,8 @@ def test_heading_goes_across_a_handle_and_towards_a_round_object():
 def cup_world():
     from hydra.core.config_store import ConfigStore
 
-    from dexvip.envs.factory import make_world
     from dexvip.sim.objects import load_object
+    from dexvip.sim.world import make_world
 
     ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):

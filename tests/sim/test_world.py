@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from dexvip.envs.factory import load_assets, make_world
 from dexvip.sim import adroit_model
 from dexvip.sim.objects import LIBRARY, load_object
 from dexvip.sim.task import SimulationError
+from dexvip.sim.world import load_assets, make_world
 from tests.conftest import compose_config, requires_render
 
 
@@ -132,17 +132,21 @@ def test_grasp_and_lift_flags_on_constructed_states(cfg):
     held = _place_at_site(env, "Tch_mftip", depth=-0.002)
     assert held.hand_object_contact and not held.object_table_contact and not held.hand_table_contact
     assert held.grasped and held.lifted
-    # The same grasp with the hand touching the table: grasped, not lifted. A small table block is raised
-    # under the forearm.
-    table = physics.named.model.geom_pos["table_top"].copy()
-    table_size = physics.named.model.geom_size["table_top"].copy()
-    forearm_bottom = physics.named.data.geom_xpos["adroit/C_forearm1"].copy()
-    physics.named.model.geom_size["table_top"] = (0.03, 0.03, 0.025)
-    physics.named.model.geom_pos["table_top"] = (forearm_bottom[0], forearm_bottom[1], forearm_bottom[2] - 0.05 - 0.025 + 0.002)
-    on_table = _place_at_site(env, "Tch_mftip", depth=-0.002)
-    assert on_table.hand_table_contact and on_table.grasped and not on_table.lifted
-    physics.named.model.geom_pos["table_top"] = table
-    physics.named.model.geom_size["table_top"] = table_size
+    # The same grasp with the hand touching the table: grasped, not lifted. The whole table is raised until
+    # the forearm rests on it, while the short box under the fingertip stays clear of it.
+    short = make_world(cfg.env, cfg.obs, [_box_asset(size=(0.015, 0.015, 0.03))], seed=0)
+    short.task.select_next_episode(0, 0.0)
+    short.reset()
+    forearm = short.physics.named.data.geom_xpos["adroit/C_forearm1"]
+    radius = short.physics.named.model.geom_size["adroit/C_forearm1"][0]
+    short.physics.named.model.body_pos["table"] = (0.0, 0.0, forearm[2] - radius + 0.002)
+    site = short.physics.named.data.site_xpos["adroit/Tch_mftip"]
+    short.task.objects.set_pose(short.physics, np.array([site[0], site[1], site[2] - 0.03 - 0.002]), np.array([1.0, 0, 0, 0]))
+    short.physics.forward()
+    short.task.after_step(short.physics, None)
+    on_table = short.task.quantities
+    assert on_table.hand_table_contact and not on_table.object_table_contact
+    assert on_table.grasped and not on_table.lifted
 
 
 def test_an_object_starting_inside_the_table_is_an_error_naming_it(cfg):

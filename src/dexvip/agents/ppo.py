@@ -9,6 +9,7 @@ shuffled and split into minibatches; each minibatch takes one Adam step on
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -56,8 +57,12 @@ def ppo_update(
     epochs: int,
     minibatch_size: int,
     max_grad_norm: float,
+    auxiliary: Callable[[], dict[str, torch.Tensor]] | None = None,
 ) -> dict[str, float]:
     """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over all minibatches.
+
+    ``auxiliary``, if given, is called at every minibatch and returns extra weighted loss terms (e.g. DAPG's
+    behaviour cloning, ``{"loss_bc": ...}``) that are added to the minimised total and averaged like the rest.
 
     ``batch`` is collector data with time as its last batch dimension (e.g. ``[envs, T]``), holding the
     actor's ``action_log_prob`` and the ``"next"`` observations, rewards and done flags. GAE is recomputed
@@ -83,6 +88,10 @@ def ppo_update(
         for index in torch.randperm(frames, device=flat.device).split(minibatch_size):
             out = loss(flat[index])
             total = sum(out[term] for term in LOSS_TERMS)
+            extra = auxiliary() if auxiliary is not None else {}
+            for term, value in extra.items():
+                total = total + value
+                sums[term] += value.item()
             optimizer.zero_grad()
             total.backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(params, max_grad_norm)

@@ -336,8 +336,7 @@ class OracleRunConfig:
 
 def run(cfg) -> dict[str, list[EpisodeResult]]:
     """Evaluate the oracle on ``cfg.objects`` (an ``OracleRunConfig``) and print per-object rates, then the summary."""
-    # The TorchRL side's factory builds the world from the same config groups as training does.
-    from dexvip.envs.factory import load_assets, make_world
+    from dexvip.sim.world import load_assets, make_world
 
     fields = OmegaConf.to_container(cfg.oracle)
     params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
@@ -347,8 +346,13 @@ def run(cfg) -> dict[str, list[EpisodeResult]]:
     return results
 
 
-def main() -> None:
+def register_configs() -> None:
+    """Register the schema of ``conf/oracle.yaml`` (``defaults: [oracle_schema, ...]``)."""
     ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
+
+
+def main() -> None:
+    register_configs()
     hydra.main(config_path=str(paths.conf_dir()), config_name="oracle", version_base="1.3")(run)()
 
 

@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
-from dexvip.sim.objects import LIBRARY, ObjectError, library_dir, load_object, object_set
+from dexvip.sim.objects import LIBRARY, ObjectError, library, library_dir, load_object, loader, object_set
 from dexvip.sim.objects import __main__ as cli
-from dexvip.sim.objects import library, loader
 from dexvip.sim.objects.asset import MAX_PIECE_VERTICES, MAX_PIECES
 
 BUILT = {name: library.build(name) for name in LIBRARY}

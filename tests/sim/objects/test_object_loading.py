@@ -13,8 +13,7 @@ import trimesh
 from scipy.spatial import ConvexHull
 
 from dexvip import paths
-from dexvip.sim.objects import CoacdSettings, ObjectError, load_object
-from dexvip.sim.objects import library, meshes
+from dexvip.sim.objects import CoacdSettings, ObjectError, library, load_object, meshes
 from dexvip.sim.objects.asset import MAX_PIECE_VERTICES, MAX_PIECES
 from dexvip.sim.objects.folder import write_folder
 

@@ -13,6 +13,8 @@ import numpy as np
 import trimesh
 from scipy.spatial import ConvexHull, QhullError
 
+from dexvip.errors import UserError
+
 log = logging.getLogger(__name__)
 
 # Limits the MuJoCo body builder relies on: one mesh geom per piece, MuJoCo takes each piece's convex hull.
@@ -24,7 +26,7 @@ NUM_AFFORDANCE_POINTS = 20  # GRAFF / DexVIP Supp. F: M = 20 affordance points
 TABLE_CONTACT_HEIGHT = 0.005  # m
 
 
-class ObjectError(ValueError):
+class ObjectError(UserError):
     """A user-facing problem with an object: unknown name, unreadable or malformed file, bad affordance data."""
 
 

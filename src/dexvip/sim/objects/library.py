@@ -13,6 +13,10 @@ Conventions shared by all builders:
 - objects are statically stable at uniform density (the simulator gives every object 1 kg): the centre of mass
   lies over the support.
 - hollow vessels (cup, mug, bowl, jug, pan, saucepan, ladle, wine glass) have walls of 9-14 convex sectors per band.
+- an object rests on the table through as few convex pieces as its shape allows (one base piece for anything
+  standing, the two ends for most tools lying down): every other piece clears the table by at least
+  ``TABLE_CLEARANCE``. MuJoCo makes up to 4 contacts per convex piece touching the table, and those contacts
+  dominate the cost of a simulation step.
 """
 
 from __future__ import annotations
@@ -37,6 +41,9 @@ LIBRARY = CONTACTDB_OBJECTS + OTHER_OBJECTS
 
 SURFACE_SAMPLES = 4000  # candidate points on the region's surface before farthest-point sampling
 AFFORDANCE_DECIMALS = 6  # affordance points are stored to the micrometre
+# Pieces that do not carry the object at rest start this far above the table (m), so they touch it only when
+# the object tips over.
+TABLE_CLEARANCE = 0.0025
 
 Y = (0.0, 1.0, 0.0)  # width direction of bars whose path lies in the x-z plane
 Z = (0.0, 0.0, 1.0)  # width direction of round bars lying along x: "width" is vertical, "height" along -y
@@ -65,6 +72,24 @@ def _outer_wall(center_xy=(0.0, 0.0)) -> SampleFilter:
         return np.einsum("ij,ij->i", radial, normals[:, :2]) > 0.3 * np.linalg.norm(radial, axis=1)
 
     return keep
+
+
+def _vessel(
+    design: Design, tag: str, profile, thickness: float, n_segments: int, base_height: float, n_base: int = 24,
+    base_tag: str = "base",
+) -> None:
+    """Add a vessel of revolution about the z axis: a wall of convex sectors and a solid base carrying it.
+
+    profile: rows (z, outer radius), bottom (z = 0) to top, metres. The wall starts ``TABLE_CLEARANCE`` above
+    the table; the base, a frustum from z = 0 to ``base_height`` following the outer profile, is the one piece
+    the vessel stands on.
+    """
+    profile = np.asarray(profile, float)
+    heights, radii = profile[:, 0], profile[:, 1]
+    bottom = (TABLE_CLEARANCE, np.interp(TABLE_CLEARANCE, heights, radii))
+    wall = np.vstack([bottom, profile[heights > TABLE_CLEARANCE]])
+    design.add(tag, *shapes.wall_sectors(wall, thickness, n_segments))
+    design.add(base_tag, shapes.frustum(radii[0], np.interp(base_height, heights, radii), 0.0, base_height, n=n_base))
 
 
 _BAR_SIDES, _BAR_EXPONENT = 12, 3.0
@@ -108,8 +133,7 @@ def cell_phone() -> Design:
 def cup() -> Design:
     """Tapered drinking cup, open at the top: outer radius 3.4 cm at the base, 4.5 cm at the rim, 12 cm tall."""
     design = Design(region="body", keep=_outer_wall())
-    design.add("body", *shapes.wall_sectors([(0.0, 0.034), (0.12, 0.045)], 0.005, n_segments=12))
-    design.add("base", shapes.frustum(0.034, 0.0346, 0.0, 0.006))
+    _vessel(design, "body", [(0.0, 0.034), (0.12, 0.045)], 0.005, n_segments=12, base_height=0.006)
     return design
 
 
@@ -132,11 +156,12 @@ def flashlight() -> Design:
     path = [(-0.10, 0.0, 0.0), (0.045, 0.0, 0.0), (0.07, 0.0, 0.0), (0.10, 0.0, 0.0)]
     diameters = [0.038, 0.038, 0.05, 0.05]
     barrel, flare, head = shapes.tube(path, Z, diameters, diameters, n=16)
+    head = np.vstack([flare, head])  # one convex piece (the radius grows, then stays): one support at the head
     button = shapes.box((-0.01, -0.006, 0.017), (0.01, 0.006, 0.0215))
     bottom_drop = 0.5 * (diameters[-1] - diameters[0]) * np.cos(np.pi / 16)
     tilt = -np.arctan2(bottom_drop, path[2][0] - path[0][0])  # level the tail and the head's inner rim
     design.add("body", *(shapes.rotate_y(part, tilt) for part in (barrel, button)))
-    design.add("head", *(shapes.rotate_y(part, tilt) for part in (flare, head)))
+    design.add("head", shapes.rotate_y(head, tilt))
     return design
 
 
@@ -190,8 +215,7 @@ def mouse() -> Design:
 def mug() -> Design:
     """Mug: outer radius 4.2 cm, 10 cm tall, 5 mm wall; a D-shaped handle along +x (1.5 x 1.1 cm bar, 3 cm gap)."""
     design = Design(region="handle")
-    design.add("body", *shapes.wall_sectors([(0.0, 0.042), (0.10, 0.042)], 0.005, n_segments=12))
-    design.add("base", shapes.frustum(0.042, 0.042, 0.0, 0.007))
+    _vessel(design, "body", [(0.0, 0.042), (0.10, 0.042)], 0.005, n_segments=12, base_height=0.007)
     handle_path = [(0.037, 0.0, 0.083), (0.062, 0.0, 0.085), (0.078, 0.0, 0.067),
                    (0.078, 0.0, 0.037), (0.062, 0.0, 0.019), (0.037, 0.0, 0.021)]
     design.add("handle", *shapes.tube(handle_path, Y, 0.015, 0.011, n=12, exponent=2.5))
@@ -204,8 +228,7 @@ def pan() -> Design:
     The handle (2.6 x 1.6 cm grip) leaves the rim at 3.4 cm and ends 7 cm above the table.
     """
     design = Design(region="handle")
-    design.add("body", *shapes.wall_sectors([(0.0, 0.088), (0.042, 0.105)], 0.005, n_segments=14))
-    design.add("base", shapes.frustum(0.088, 0.0886, 0.0, 0.006, n=28))
+    _vessel(design, "body", [(0.0, 0.088), (0.042, 0.105)], 0.005, n_segments=14, base_height=0.006, n_base=28)
     design.add("neck", *shapes.tube([(0.094, 0.0, 0.034), (0.125, 0.0, 0.040)], Y, [0.018, 0.022], [0.012, 0.014],
                                     n=12, exponent=3.0))
     design.add("handle", *shapes.tube([(0.125, 0.0, 0.040), (0.265, 0.0, 0.067)], Y, [0.022, 0.026], [0.014, 0.016],
@@ -216,16 +239,23 @@ def pan() -> Design:
 def scissors() -> Design:
     """Scissors lying flat, closed, along x: blades at -x (11 cm), two finger loops at +x; 20 cm long, 10 cm wide.
 
-    Loops are 1.5 cm thick rings (outer r 2.4 cm, finger hole r 1.5 cm); blades 8 mm thick lie on the table.
+    Loops are 1.5 cm thick rings (outer r 2.4 cm, finger hole r 1.5 cm) held 2.5 mm up by a foot (the sector at
+    their far end, +x, reaching the table); blades 8 mm thick lie on the table. The scissors rest on the blades
+    and the two feet.
     """
     design = Design(region="handle")
     design.add("blade", shapes.extrude([(0.0, 0.011), (-0.11, 0.002), (-0.11, -0.002), (0.0, -0.011)], 0.0, 0.008))
-    design.add("pivot", shapes.frustum(0.009, 0.009, 0.0, 0.012, n=16))
+    design.add("pivot", shapes.frustum(0.009, 0.009, TABLE_CLEARANCE, 0.012, n=16))
     for sign in (1.0, -1.0):
-        design.add("shank", *shapes.tube([(0.0, 0.006 * sign, 0.006), (0.047, 0.022 * sign, 0.006)], Z, 0.012, 0.009,
+        design.add("shank", *shapes.tube([(0.0, 0.006 * sign, 0.008), (0.047, 0.022 * sign, 0.008)], Z, 0.012, 0.009,
                                          n=8, exponent=3.0))
+    top = TABLE_CLEARANCE + 0.015
     for sign in (1.0, -1.0):
-        design.add("handle", *shapes.ring_sectors((0.065, 0.026 * sign), 0.024, 0.015, 0.0, 0.015, n_segments=6))
+        center, sectors = (0.065, 0.026 * sign), 6
+        offset = -np.pi / sectors  # sector 0 is centred on +x
+        foot = shapes.ring_sectors(center, 0.024, 0.015, 0.0, top, sectors, angle_offset=offset)[0]
+        raised = shapes.ring_sectors(center, 0.024, 0.015, TABLE_CLEARANCE, top, sectors, angle_offset=offset)[1:]
+        design.add("handle", foot, *raised)
     return design
 
 
@@ -262,7 +292,7 @@ def toothbrush() -> Design:
     design = Design(region="handle")
     design.add("head", shapes.box((-0.13, -0.007, 0.0), (-0.10, 0.007, 0.01)))
     design.add("bristles", shapes.box((-0.128, -0.006, 0.0095), (-0.102, 0.006, 0.022)))
-    design.add("neck", *shapes.tube([(-0.105, 0.0, 0.005), (-0.05, 0.0, 0.012)], Y, [0.011, 0.016], [0.008, 0.014],
+    design.add("neck", *shapes.tube([(-0.105, 0.0, 0.0065), (-0.05, 0.0, 0.012)], Y, [0.011, 0.016], [0.008, 0.014],
                                     n=12, exponent=3.0))
     design.add("handle", *_lying_bar([-0.05, 0.12], 0.018, 0.016, 0.004))
     design.add("handle", *_lying_bar([0.12, 0.13], 0.02, 0.024, 0.0))
@@ -296,16 +326,14 @@ def bottle() -> Design:
 def bowl() -> Design:
     """Bowl: 16 cm across the rim, 6.5 cm deep, curved 5 mm wall (two bands of 10 sectors) on a 4.2 cm base."""
     design = Design(region="body", keep=_outer_wall())
-    design.add("body", *shapes.wall_sectors([(0.0, 0.042), (0.03, 0.068), (0.065, 0.08)], 0.005, n_segments=10))
-    design.add("base", shapes.frustum(0.042, 0.0424, 0.0, 0.006))
+    _vessel(design, "body", [(0.0, 0.042), (0.03, 0.068), (0.065, 0.08)], 0.005, n_segments=10, base_height=0.006)
     return design
 
 
 def jug() -> Design:
     """Pitcher: 12 cm wide, 17 cm tall, 5 mm wall; spout lip at -x, a tall handle along +x (2 x 1.4 cm bar)."""
     design = Design(region="handle")
-    design.add("body", *shapes.wall_sectors([(0.0, 0.06), (0.17, 0.052)], 0.005, n_segments=12))
-    design.add("base", shapes.frustum(0.06, 0.0598, 0.0, 0.006))
+    _vessel(design, "body", [(0.0, 0.06), (0.17, 0.052)], 0.005, n_segments=12, base_height=0.006)
     lip = np.vstack([shapes.box((-0.052, -0.022, 0.15), (-0.047, 0.022, 0.17)),
                      shapes.box((-0.075, -0.008, 0.174), (-0.073, 0.008, 0.176))])
     design.add("spout", lip)
@@ -335,8 +363,7 @@ def ladle() -> Design:
     The handle (2 x 1 cm) climbs to 6 cm and ends in a hook that reaches the table, so the grip is raised.
     """
     design = Design(region="handle")
-    design.add("bowl", *shapes.wall_sectors([(0.0, 0.028), (0.04, 0.045)], 0.004, n_segments=10))
-    design.add("bowl", shapes.frustum(0.028, 0.0284, 0.0, 0.005))
+    _vessel(design, "bowl", [(0.0, 0.028), (0.04, 0.045)], 0.004, n_segments=10, base_height=0.005, base_tag="bowl")
     design.add("neck", *shapes.tube([(0.039, 0.0, 0.036), (0.09, 0.0, 0.056)], Y, [0.014, 0.018], [0.008, 0.01],
                                     n=12, exponent=3.0))
     design.add("handle", *shapes.tube([(0.09, 0.0, 0.056), (0.26, 0.0, 0.064)], Y, [0.018, 0.02], 0.01,
@@ -349,8 +376,7 @@ def ladle() -> Design:
 def saucepan() -> Design:
     """Saucepan: 17 cm wide, 9.5 cm deep, 5 mm wall; a 17 cm handle (2.6 x 2 cm) along +x, rising a little."""
     design = Design(region="handle")
-    design.add("body", *shapes.wall_sectors([(0.0, 0.085), (0.095, 0.085)], 0.005, n_segments=14))
-    design.add("base", shapes.frustum(0.085, 0.085, 0.0, 0.006, n=28))
+    _vessel(design, "body", [(0.0, 0.085), (0.095, 0.085)], 0.005, n_segments=14, base_height=0.006, n_base=28)
     design.add("neck", *shapes.tube([(0.08, 0.0, 0.082), (0.11, 0.0, 0.086)], Y, [0.02, 0.024], [0.014, 0.018],
                                     n=12, exponent=3.0))
     design.add("handle", *shapes.tube([(0.11, 0.0, 0.086), (0.255, 0.0, 0.102)], Y, [0.024, 0.026], [0.018, 0.02],
@@ -370,7 +396,8 @@ def screwdriver() -> Design:
     design.add("shaft", *shaft)
     path = [(0.0, 0.0, axis_z), (0.015, 0.0, axis_z), (0.1, 0.0, axis_z), (0.11, 0.0, axis_z)]
     diameters = [0.018, 0.03, 0.03, 0.022]
-    design.add("handle", *shapes.tube(path, Z, diameters, diameters, n=16, exponent=2.4))
+    # The handle's radius grows, stays, then shrinks along x, so its segments' union is one convex piece.
+    design.add("handle", np.vstack(shapes.tube(path, Z, diameters, diameters, n=16, exponent=2.4)))
     return design
 
 
@@ -382,7 +409,7 @@ def spatula() -> Design:
     design = Design(region="handle")
     design.add("blade", shapes.extrude([(-0.085, 0.028), (-0.085, -0.028), (-0.17, -0.04), (-0.18, -0.03),
                                         (-0.18, 0.03), (-0.17, 0.04)], 0.0, 0.005))
-    design.add("neck", *shapes.tube([(-0.095, 0.0, 0.0025), (-0.05, 0.0, 0.018)], Y, [0.02, 0.022], [0.005, 0.014],
+    design.add("neck", *shapes.tube([(-0.095, 0.0, 0.005), (-0.05, 0.0, 0.018)], Y, [0.02, 0.022], [0.005, 0.014],
                                     n=12, exponent=3.0))
     design.add("handle", *_lying_bar([-0.05, 0.10], 0.024, 0.016, 0.010))
     design.add("handle", *_lying_bar([0.10, 0.115], 0.026, 0.028, 0.0))
@@ -416,7 +443,8 @@ def wine_glass() -> Design:
 def wrench() -> Design:
     """Combination wrench lying flat along x, 22 cm: open jaw (1.3 cm gap) at -x, box ring at +x, heads 2 cm thick.
 
-    The 2.2 x 1.3 cm shaft sits at the heads' mid-height, 3.5 mm above the table.
+    The 2.2 x 1.3 cm shaft sits at the heads' mid-height, 3.5 mm above the table. The wrench rests on the back of
+    the jaw and on the ring's far end (+x); the jaw's prongs and the rest of the ring clear the table by 2.5 mm.
     """
     design = Design(region="handle")
     center_x, radius, gap, throat_x = -0.09, 0.022, 0.0065, -0.088
@@ -425,12 +453,16 @@ def wrench() -> Design:
     half_chord = np.sqrt(radius**2 - gap**2)  # where the jaw faces y = +-gap meet the head's outline
     for sign in (1.0, -1.0):
         corners = [(center_x - half_chord, sign * gap), (center_x + half_chord, sign * gap)]
-        design.add("jaw", shapes.extrude(np.vstack([rim[sign * rim[:, 1] > gap], corners]), 0.0, 0.02))
+        design.add("jaw", shapes.extrude(np.vstack([rim[sign * rim[:, 1] > gap], corners]), TABLE_CLEARANCE, 0.02))
     back_corners = [(throat_x, gap), (throat_x, -gap), (center_x + half_chord, gap), (center_x + half_chord, -gap)]
     back = rim[(rim[:, 0] > throat_x) & (np.abs(rim[:, 1]) <= gap)]
     design.add("jaw", shapes.extrude(np.vstack([back, back_corners]), 0.0, 0.02))
     design.add("handle", *_lying_bar([-0.072, 0.074], 0.022, 0.013, 0.0035))
-    design.add("ring", *shapes.ring_sectors((0.09, 0.0), 0.021, 0.012, 0.0, 0.02, n_segments=8))
+    sectors = 8
+    offset = -np.pi / sectors  # sector 0 is centred on +x
+    foot = shapes.ring_sectors((0.09, 0.0), 0.021, 0.012, 0.0, 0.02, sectors, angle_offset=offset)[0]
+    raised = shapes.ring_sectors((0.09, 0.0), 0.021, 0.012, TABLE_CLEARANCE, 0.02, sectors, angle_offset=offset)[1:]
+    design.add("ring", foot, *raised)
     return design
 
 

@@ -139,11 +139,20 @@ def wall_sectors(
 
 
 def ring_sectors(
-    center_xy, radius_outer: float, radius_inner: float, z0: float, z1: float, n_segments: int
+    center_xy,
+    radius_outer: float,
+    radius_inner: float,
+    z0: float,
+    z1: float,
+    n_segments: int,
+    angle_offset: float = 0.0,
 ) -> list[np.ndarray]:
-    """A flat vertical-axis ring (annulus from z0 to z1) as ``n_segments`` convex sectors."""
+    """A flat vertical-axis ring (annulus from z0 to z1) as ``n_segments`` convex sectors.
+
+    Sector k spans the angles ``angle_offset + 2 pi [k, k + 1] / n_segments`` (radians, from +x toward +y).
+    """
     profile = [(z0, radius_outer), (z1, radius_outer)]
-    return wall_sectors(profile, radius_outer - radius_inner, n_segments, center=center_xy)
+    return wall_sectors(profile, radius_outer - radius_inner, n_segments, center=center_xy, angle_offset=angle_offset)
 
 
 def rotate_y(points: np.ndarray, angle: float) -> np.ndarray:

@@ -1,0 +1,38 @@
+# python -m dexvip.report dirs=[<sweep or run dir>,...] [out_dir=<dir>] [reference=dexvip]
+defaults:
+  - report_schema
+  - _self_
+
+# Run dirs (metrics.jsonl and/or eval/ from python -m dexvip.evaluate) or sweep dirs holding runs at any depth.
+dirs: ???
+# null: <first dir>/report
+out_dir: null
+# The method compared with the others (null: dexvip if present, else the first group).
+reference: null
+# Priors file for the TSNE's human and target poses (null: the runs' priors.path).
+priors_file: null
+# Bootstrap intervals: coverage, resamples, generator seed (also the TSNE's).
+confidence: 0.95
+resamples: 2000
+seed: 0
+tsne_perplexity: 30.0
+
+# No run dir, no .hydra folder, no log file. Warnings to stderr.
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job_logging:
+    version: 1
+    formatters:
+      simple:
+        format: "%(levelname)s %(name)s: %(message)s"
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stderr
+    root:
+      level: WARNING
+      handlers: [console]
+    disable_existing_loggers: false

@@ -1,0 +1,208 @@
+"""Demonstrations for the DAPG baseline: record them with the scripted oracle, load and check them.
+
+File format (``.npz``, ``version`` 1), N demonstrations of T steps each, observations before each action in
+their raw units (the env's keys, see ``dexvip.envs.grasp_env``):
+
+    version        ()            int, 1
+    objects        (N,)          str, object name of each demonstration
+    yaws           (N,)          float, the object's yaw (rad)
+    lifted         (N,)          bool, whether the demonstration ended with the object lifted
+    joint_pos      (N, T, 30)    float32, rad / m
+    joint_vel      (N, T, 30)    float32
+    touch          (N, T, 21)    float32, 0/1
+    hand_aff_dist  (N, T, 200)   float32, m
+    action         (N, T, 30)    float32, in [-1, 1]
+
+Any file in this format works (e.g. converted VR or teleoperation demonstrations; none ship here: the paper's
+mocap demonstrations were recorded by GRAFF's authors in VR). Objects without demonstrations borrow those of
+the most similar object that has some (the paper's rule, made concrete): the object whose sorted bounding-box
+extents are nearest in log scale, with the same affordance-region label preferred (a mismatch adds 1).
+
+    python -m dexvip.demos record [--objects contactdb] [--per-object 25] [--out assets/demos/oracle_demos.npz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+
+from dexvip.errors import UserError
+
+DEMO_VERSION = 1
+OBSERVATION_KEYS = ("joint_pos", "joint_vel", "touch", "hand_aff_dist")
+WIDTHS = {"joint_pos": 30, "joint_vel": 30, "touch": 21, "hand_aff_dist": 200, "action": 30}
+
+
+class DemoError(UserError):
+    """A demonstration file that is missing or does not have the documented shapes."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Demos:
+    """Demonstrations grouped as flat frames: ``frames`` (TensorDict [M]) and which object each came from."""
+
+    frames: TensorDict
+    source_of: dict[str, str]  # training object -> the object whose demonstrations it uses
+
+    def sample(self, size: int, generator: torch.Generator | None = None) -> TensorDict:
+        index = torch.randint(len(self.frames), (size,), generator=generator)
+        return self.frames[index]
+
+
+def _descriptor(asset):
+    return np.log(np.sort(asset.size)), asset.affordance_region
+
+
+def most_similar(target, candidates: Sequence[str]) -> str:
+    """The library object among ``candidates`` nearest to the asset ``target`` (module docstring's rule)."""
+    from dexvip.sim.objects import load_object
+
+    extents, region = _descriptor(target)
+
+    def distance(name: str) -> float:
+        other_extents, other_region = _descriptor(load_object(name))
+        return float(np.linalg.norm(extents - other_extents)) + (0.0 if other_region == region else 1.0)
+
+    return min(candidates, key=distance)
+
+
+def read_demo_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The arrays of a demonstration file, checked against the documented format (one-line errors)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DemoError(f"demonstrations not found: {path} (record them: python -m dexvip.demos record --out {path})")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except Exception as error:  # numpy raises several types for a torn or foreign file
+        raise DemoError(f"demonstrations {path} cannot be read ({type(error).__name__})") from None
+    if int(arrays.get("version", -1)) != DEMO_VERSION:
+        raise DemoError(f"demonstrations {path}: 'version' must be {DEMO_VERSION}")
+    missing = [k for k in ("objects", "action", *OBSERVATION_KEYS) if k not in arrays]
+    if missing:
+        raise DemoError(f"demonstrations {path}: missing arrays {missing}")
+    n, t = arrays["action"].shape[:2] if arrays["action"].ndim == 3 else (None, None)
+    for key, width in WIDTHS.items():
+        shape = arrays[key].shape
+        if n is None or shape != (n, t, width):
+            raise DemoError(f"demonstrations {path}: '{key}' has shape {shape}, expected (N, T, {width})")
+    if arrays["objects"].shape != (n,):
+        raise DemoError(f"demonstrations {path}: 'objects' has shape {arrays['objects'].shape}, expected ({n},)")
+    return arrays
+
+
+def load_demos(path: str | os.PathLike, assets: Sequence) -> Demos:
+    """The frames of the demonstrations for the objects ``assets`` (``ObjectAsset``s), borrowing by similarity
+    where an object has none."""
+    arrays = read_demo_file(path)
+    names = arrays["objects"].astype(str)
+    available = sorted(set(names))
+    if not available:
+        raise DemoError(f"demonstrations {path} hold no demonstration")
+    source_of = {a.name: (a.name if a.name in available else most_similar(a, available)) for a in assets}
+    chosen = np.isin(names, list(set(source_of.values())))
+    frames = TensorDict(
+        {key: torch.from_numpy(arrays[key][chosen].reshape(-1, WIDTHS[key]).astype(np.float32)) for key in WIDTHS},
+        batch_size=[int(chosen.sum()) * arrays["action"].shape[1]],
+    )
+    return Demos(frames=frames, source_of=source_of)
+
+
+def normalized(frames: TensorDict, vecnorm) -> TensorDict:
+    """``frames`` with observations normalised by a ``VecNormV2``'s current statistics (it is not updated)."""
+    out = frames.clone()
+    loc, scale = vecnorm.loc, vecnorm.scale
+    for key in loc.keys():
+        if key in out.keys():
+            out[key] = (out[key] - loc[key].reshape(-1)) / scale[key].reshape(-1)
+    return out
+
+
+def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed: bool) -> dict[str, int]:
+    """Run the oracle ``per_object`` times per object at evenly spaced yaws and write the demo file."""
+    from dexvip.sim.objects import load_object
+    from dexvip.sim.oracle import OracleParams, OraclePolicy
+    from dexvip.sim.world import make_world
+
+    params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(cfg.oracle).items()})
+    buffers: dict[str, list] = {k: [] for k in (*WIDTHS, "objects", "yaws", "lifted")}
+    kept: dict[str, int] = {}
+    low, high = np.deg2rad(cfg.env.yaw_range_deg)
+    for name in objects:
+        world = make_world(cfg.env, cfg.obs, [load_object(name)], seed=0)
+        oracle = OraclePolicy(world.task, params)
+        kept[name] = 0
+        for k in range(per_object):
+            yaw = low + (high - low) * k / per_object
+            world.task.select_next_episode(0, yaw)
+            timestep = world.reset()
+            episode = {key: [] for key in WIDTHS}
+            while not timestep.last():
+                action = oracle(world.physics)
+                for key in OBSERVATION_KEYS:
+                    episode[key].append(np.asarray(timestep.observation[key], np.float32).reshape(-1))
+                episode["action"].append(action.astype(np.float32))
+                timestep = world.step(action)
+            lifted = bool(world.task.quantities.lifted)
+            if lifted or keep_failed:
+                for key in WIDTHS:
+                    buffers[key].append(np.stack(episode[key]))
+                buffers["objects"].append(name)
+                buffers["yaws"].append(yaw)
+                buffers["lifted"].append(lifted)
+                kept[name] += 1
+        print(f"{name:<12} kept {kept[name]}/{per_object}")
+    arrays = {key: np.stack(buffers[key]) if buffers[key] else np.zeros((0, 0, WIDTHS[key]), np.float32) for key in WIDTHS}
+    arrays.update(
+        version=np.array(DEMO_VERSION), objects=np.array(buffers["objects"], dtype=str),
+        yaws=np.array(buffers["yaws"], float), lifted=np.array(buffers["lifted"], bool),
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(suffix=".npz", dir=out.parent)
+    os.close(handle)
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, out)
+    return kept
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m dexvip.demos", description="DAPG demonstrations from the oracle")
+    sub = parser.add_subparsers(dest="command", required=True)
+    rec = sub.add_parser("record", help="record oracle demonstrations")
+    rec.add_argument("--objects", default="contactdb", help="object set (conf/objects) or comma-separated names")
+    rec.add_argument("--per-object", type=int, default=25)
+    rec.add_argument("--out", type=Path, default=Path(os.environ.get("DEXVIP_ASSETS", "assets")) / "demos" / "oracle_demos.npz")
+    rec.add_argument("--keep-failed", action="store_true", help="keep demonstrations that did not lift")
+    args = parser.parse_args(argv)
+    from hydra import compose, initialize_config_dir
+
+    from dexvip import paths
+    from dexvip.sim.objects import LIBRARY, object_set
+    from dexvip.sim.oracle import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
+        # The oracle's own config (conf/oracle.yaml): the world and the controller's parameters.
+        cfg = compose("oracle")
+    try:
+        objects = [o for o in args.objects.split(",")] if "," in args.objects or args.objects in LIBRARY else list(object_set(args.objects))
+        kept = record(cfg, objects, args.per_object, args.out, args.keep_failed)
+    except UserError as error:
+        raise SystemExit(f"error: {error}") from None
+    print(f"demos: {sum(kept.values())} kept for {sum(1 for v in kept.values() if v)}/{len(kept)} objects -> {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""Each reward term on constructed per-step quantities."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dexvip.rewards import (
+    AffordanceReward,
+    ComReward,
+    PoseReward,
+    RewardFunction,
+    SuccessReward,
+    TouchReward,
+    chamfer_distance,
+    make_reward_function,
+)
+from dexvip.rewards.terms import JOINT_LEVELS
+from dexvip.sim import adroit_model
+from dexvip.sim.task import StepQuantities
+from tests.conftest import compose_config
+
+RNG = np.random.default_rng(0)
+TARGET = RNG.uniform(-0.5, 0.5, 30)
+WEIGHTS = {"wrist": 1.0, "knuckle": 0.75, "middle": 0.5, "distal": 0.25}
+
+
+def quantities(**changes) -> StepQuantities:
+    base = dict(
+        object_name="mug", grasped=False, lifted=False, hand_object_contact=False, object_table_contact=True,
+        hand_table_contact=False, touch=np.zeros(21, bool), touch_fraction=0.0,
+        hand_points=RNG.uniform(-0.1, 0.1, (10, 3)), aff_points=RNG.uniform(-0.1, 0.1, (20, 3)),
+        hand_aff_dist=np.zeros((10, 20)), object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]),
+        object_com=np.zeros(3), joint_pos=TARGET.copy(), joint_vel=np.zeros(30),
+    )
+    base.update(changes)
+    return StepQuantities(**base)
+
+
+def touching(fraction: float) -> dict:
+    active = int(round(fraction * 21))
+    touch = np.zeros(21, bool)
+    touch[:active] = True
+    return {"touch": touch, "touch_fraction": active / 21}
+
+
+def test_chamfer_is_zero_for_identical_sets_and_grows_with_offset():
+    points = RNG.uniform(-0.1, 0.1, (20, 3))
+    assert chamfer_distance(points, points) == 0.0
+    distances = [chamfer_distance(points[:10], points + [0, 0, d]) for d in (0.01, 0.05, 0.2)]
+    assert 0 < distances[0] < distances[1] < distances[2]
+    # Squared distances, summed both ways: a single pair at offset d gives 2 d^2.
+    assert chamfer_distance(np.zeros((1, 3)), np.array([[0.0, 0.0, 0.1]])) == pytest.approx(0.02)
+
+
+def test_affordance_reward_is_minus_chamfer_and_zero_below_the_threshold():
+    q = quantities()
+    value = chamfer_distance(q.hand_points, q.aff_points)
+    assert AffordanceReward(threshold=0.0)(q) == pytest.approx(-value)
+    assert AffordanceReward(threshold=value * 1.01)(q) == 0.0
+
+
+def test_pose_reward_zero_at_target_negative_away_weighted_and_gated_by_touch():
+    reward = PoseReward(lambda name: TARGET, WEIGHTS, fraction=0.3)
+    assert reward(quantities(**touching(0.5))) == 0.0
+    index = {name: i for i, name in enumerate(adroit_model.JOINTS)}
+    n_weights = sum(WEIGHTS[level] * len(joints) for level, joints in JOINT_LEVELS.items())
+    errors = {}
+    for level, joints in JOINT_LEVELS.items():
+        pose = TARGET.copy()
+        pose[index[joints[0]]] += 0.2
+        errors[level] = reward(quantities(joint_pos=pose, **touching(0.5)))
+        assert errors[level] == pytest.approx(-0.2 * WEIGHTS[level] / n_weights)
+    assert errors["wrist"] < errors["knuckle"] < errors["middle"] < errors["distal"] < 0
+    # The arm's joints do not count.
+    pose = TARGET.copy()
+    pose[index["ARRx"]] += 0.5
+    assert reward(quantities(joint_pos=pose, **touching(0.5))) == 0.0
+    # Gated off below 30% touch, on at 30%.
+    away = TARGET + 0.3
+    assert reward(quantities(joint_pos=away, **touching(0.2))) == 0.0
+    assert reward(quantities(joint_pos=away, **touching(0.35))) < 0
+
+
+def test_touch_reward_toggles_at_thirty_percent():
+    reward = TouchReward(fraction=0.3)
+    assert reward(quantities(touch_fraction=6 / 21)) == 0.0  # 28.6%
+    assert reward(quantities(touch_fraction=7 / 21)) == 1.0  # 33.3%
+
+
+def test_success_reward_follows_the_grasp_flag():
+    assert SuccessReward()(quantities(grasped=True)) == 1.0
+    assert SuccessReward()(quantities(grasped=False)) == 0.0
+
+
+def test_com_reward_rises_as_the_hand_nears_the_object():
+    com = np.array([0.0, 0.0, 0.05])
+    values = [ComReward()(quantities(object_com=com, hand_points=com + [0, 0, d] + RNG.normal(0, 1e-3, (10, 3)))) for d in (0.3, 0.1, 0.01)]
+    assert values[0] < values[1] < values[2] <= 0
+
+
+def test_reward_function_weights_and_reports_terms():
+    function = RewardFunction([(2.0, SuccessReward()), (0.5, TouchReward(0.3)), (0.0, ComReward())])
+    total, terms = function(quantities(grasped=True, touch_fraction=0.5))
+    assert terms == {"succ": 1.0, "touch": 1.0}
+    assert total == pytest.approx(2.5)
+
+
+@pytest.mark.parametrize("name", ["full", "aff", "aff_touch", "touch", "com", "succ"])
+def test_every_reward_option_builds_its_terms(name):
+    cfg = compose_config(f"reward={name}")
+    function = make_reward_function(cfg.reward, lambda object_name: TARGET)
+    expected = {k for k in ("succ", "aff", "touch", "com", "pose") if getattr(cfg.reward, k)}
+    assert set(function.term_names) == expected
+
+
+def test_pose_reward_without_priors_is_a_clear_error():
+    cfg = compose_config("reward=full")
+    with pytest.raises(ValueError, match="priors"):
+        make_reward_function(cfg.reward, None)
+
+
+def test_unknown_pose_level_names_the_field():
+    with pytest.raises(ValueError, match="reward.pose_weights"):
+        PoseReward(lambda n: TARGET, {"thumbs": 1.0}, 0.3)
+
+
+def test_a_priors_file_without_the_trained_object_names_it(tmp_path):
+    from dexvip.envs.factory import make_reward
+
+    cfg = compose_config("reward=full", "objects=custom", "objects.names=[mug]")
+    reward = make_reward(cfg)
+    assert dataclasses.is_dataclass(quantities())
+    with pytest.raises(ValueError, match="not_an_object"):
+        reward(quantities(object_name="not_an_object", **touching(0.5)))

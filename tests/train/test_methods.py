@@ -1,0 +1,97 @@
+"""Every method composes and trains a few hundred frames; DAPG imitates its demonstrations."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dexvip.demos import DemoError, load_demos, most_similar, read_demo_file, record
+from dexvip.sim.objects import load_object
+from dexvip.train import Trainer
+from tests.conftest import compose_config
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def demo_file(tmp_path_factory) -> Path:
+    from hydra import compose, initialize_config_dir
+
+    from dexvip import paths
+    from dexvip.sim.oracle import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
+        cfg = compose("oracle")
+    out = tmp_path_factory.mktemp("demos") / "demos.npz"
+    record(cfg, ["cup"], per_object=2, out=out, keep_failed=True)
+    return out
+
+
+@pytest.mark.parametrize("method", ["dexvip", "graff", "touch", "com", "noprior", "dapg"])
+def test_every_method_runs_the_smoke_experiment(method, tmp_path, demo_file):
+    overrides = ["experiment=smoke", f"method={method}", "eval.after_training=false", "collector.total_frames=200"]
+    if method == "dapg":
+        overrides.append(f"method.demos={demo_file}")
+    cfg = compose_config(*overrides)
+    trainer = Trainer(cfg, tmp_path)
+    try:
+        summary = trainer.train()
+    finally:
+        trainer.close()
+    assert summary["frames"] == 200
+    record_ = json.loads((tmp_path / "metrics.jsonl").read_text().splitlines()[-1])
+    expected_terms = {k for k in ("succ", "aff", "touch", "com", "pose") if getattr(cfg.reward, k)}
+    assert {k[len("reward_"):] for k in record_ if k.startswith("reward_")} == expected_terms
+    assert ("bc_nll" in record_) == (method == "dapg")
+
+
+def test_dapg_behaviour_cloning_loss_falls_during_training(tmp_path, demo_file):
+    result = subprocess.run(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", "method=dapg", f"method.demos={demo_file}",
+         "method.bc_weight_initial=1.0", "agent.ppo.lr=1e-3", "collector.total_frames=1000",
+         "eval.after_training=false", f"hydra.run.dir={tmp_path}"],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    nll = [json.loads(line)["bc_nll"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert len(nll) == 5 and nll[-1] < nll[0] - 0.5
+
+
+def test_a_demo_file_of_the_wrong_shape_stops_before_training(tmp_path):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, version=np.array(1), objects=np.array(["cup"]), action=np.zeros((1, 5, 12), np.float32),
+             joint_pos=np.zeros((1, 5, 30)), joint_vel=np.zeros((1, 5, 30)), touch=np.zeros((1, 5, 21)),
+             hand_aff_dist=np.zeros((1, 5, 200)))
+    with pytest.raises(DemoError, match="'action' has shape"):
+        read_demo_file(bad)
+    result = subprocess.run(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", "method=dapg", f"method.demos={bad}",
+         f"hydra.run.dir={tmp_path / 'run'}"],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert str(bad) in result.stderr and "'action' has shape" in result.stderr
+    assert not (tmp_path / "run" / "metrics.jsonl").exists()
+
+
+def test_objects_without_demos_borrow_the_most_similar_objects(demo_file):
+    demos = load_demos(demo_file, [load_object("cup"), load_object("wine_glass")])
+    assert demos.source_of == {"cup": "cup", "wine_glass": "cup"}
+    assert most_similar(load_object("spoon"), ["cup", "spatula", "apple"]) == "spatula"
+    assert demos.frames["action"].shape[1] == 30
+
+
+def test_unknown_method_or_reward_is_one_line(tmp_path):
+    for override in ("method=nope", "reward=nope"):
+        result = subprocess.run(
+            [sys.executable, "-m", "dexvip.train", "experiment=smoke", override, f"hydra.run.dir={tmp_path}"],
+            cwd=REPO, capture_output=True, text=True, timeout=120,
+        )
+        assert result.returncode != 0 and "Traceback" not in result.stderr
+        assert override.split("=")[0] in result.stderr
