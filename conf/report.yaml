@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 # Run dirs (metrics.jsonl and/or eval/ from python -m dexvip.evaluate) or sweep dirs holding runs at any depth.
-dirs: ???
+dirs: []
 # null: <first dir>/report
 out_dir: null
 # The method compared with the others (null: dexvip if present, else the first group).

@@ -91,6 +91,7 @@ class RewardConfig:
     touch: float = 0.0
     com: float = 0.0
     aff_threshold: float = 0.0
+    aff_distance_cap: Optional[float] = None
     touch_fraction_threshold: float = 0.3
     pose_weights: dict[str, float] = field(default_factory=dict)
 

@@ -26,12 +26,16 @@ JOINT_LEVELS: Mapping[str, tuple[str, ...]] = {
 }
 
 
-def chamfer_distance(a: np.ndarray, b: np.ndarray) -> float:
+def chamfer_distance(a: np.ndarray, b: np.ndarray, cap: float | None = None) -> float:
     """Supp. Eq. 2: sum over ``a`` of the squared distance to the nearest point of ``b``, plus the same from
-    ``b`` to ``a`` (m^2). ``a`` (M, 3), ``b`` (N, 3)."""
+    ``b`` to ``a`` (m^2). ``a`` (M, 3), ``b`` (N, 3). With ``cap`` (m), each nearest distance counts at most
+    ``cap``."""
     offsets = a[:, None, :] - b[None, :, :]
     squared = np.einsum("ijk,ijk->ij", offsets, offsets)
-    return float(squared.min(axis=1).sum() + squared.min(axis=0).sum())
+    nearest = np.concatenate([squared.min(axis=1), squared.min(axis=0)])
+    if cap is not None:
+        nearest = np.minimum(nearest, cap * cap)
+    return float(nearest.sum())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,13 +51,19 @@ class SuccessReward:
 @dataclasses.dataclass(frozen=True)
 class AffordanceReward:
     """R_aff: minus the Chamfer distance (m^2) between the 10 hand points and the object's 20 affordance
-    points; 0 once the distance is below ``threshold`` (GRAFF's option; 0 disables it)."""
+    points; 0 once the distance is below ``threshold`` (GRAFF's option; 0 disables it).
+
+    ``distance_cap`` (m, or None) bounds each nearest-point distance: an object knocked off the table would
+    otherwise make the penalty grow without bound and swamp every other term (our addition to Supp. Eq. 2;
+    it changes nothing while the object is within reach).
+    """
 
     threshold: float
+    distance_cap: float | None = None
     name: str = "aff"
 
     def __call__(self, q: StepQuantities) -> float:
-        distance = chamfer_distance(q.hand_points, q.aff_points)
+        distance = chamfer_distance(q.hand_points, q.aff_points, self.distance_cap)
         return 0.0 if distance < self.threshold else -distance
 
 

@@ -37,7 +37,9 @@ class TableArena(composer.Arena):
         table_material = self._mjcf_root.asset.add("material", name="table", rgba=(0.75, 0.7, 0.62, 1.0), reflectance=0.0)
         self._mjcf_root.worldbody.add(
             "geom", name="floor", type="plane", size=(2.0, 2.0, 0.1), pos=(0, 0, -0.75),
-            material=floor_material, contype=0, conaffinity=0,
+            # Only the object can reach the floor (the hand's geoms have conaffinity 0 and the floor contype 0):
+            # an object thrown off the table lands there instead of falling forever.
+            material=floor_material, contype=0, conaffinity=1,
         )
         self._table = self._mjcf_root.worldbody.add("body", name="table")
         self._table_top = self._table.add(

@@ -1,0 +1,213 @@
+"""``python -m dexvip.evaluate`` and ``evaluate_trainer`` on a real smoke run; bad input; robustness; video; oracle."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from dexvip import paths
+from dexvip.checkpoint import CheckpointError
+from dexvip.evaluate import (
+    EvaluationError,
+    PostureJudge,
+    WorldPolicy,
+    WorldSettings,
+    build_env,
+    episode_schedule,
+    evaluate_episodes,
+    observation_stats,
+    pooled_stats,
+    register_config,
+    run,
+    run_batch,
+)
+from dexvip.metrics import Protocol
+from tests.conftest import compose_config, requires_render
+
+SUMMARY_LINE = re.compile(r"^success=\S+ stability=\S+ functionality=\S+ posture=\S+$")
+
+
+def evaluate_config(*overrides: str):
+    register_config()
+    with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
+        return compose("evaluate", overrides=list(overrides))
+
+
+def smoke_protocol(cfg, stability: bool = True) -> Protocol:
+    return Protocol.from_config(cfg.eval, cfg.env.episode_steps, stability)
+
+
+def test_evaluate_trainer_writes_results_and_prints_the_summary_line(trained, evaluated):
+    summary, printed = evaluated
+    assert SUMMARY_LINE.match(printed.strip().splitlines()[-1])
+    assert "episodes/s" in printed
+    assert summary["episodes"] == 2 and 0.0 <= summary["success"] <= 100.0 and summary["episodes_per_second"] > 0
+    results = json.loads((trained.run_dir / "eval" / "results.json").read_text())
+    assert results["run"]["method"] == "graff" and results["run"]["frames"] == trained.frames
+    assert results["protocol"]["episode_steps"] == 50 and results["protocol"]["success_window"] == 10
+    with open(trained.run_dir / "eval" / "episodes.csv") as handle:
+        yaws = [float(row["yaw_deg"]) for row in csv.DictReader(handle)]
+    assert yaws == [0.0, 180.0]
+    poses = np.load(trained.run_dir / "eval" / "final_poses.npz")
+    assert poses["joint_pos"].shape == (2, 30) and list(poses["object"]) == ["mug", "mug"]
+
+
+def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    result = subprocess.run(
+        [sys.executable, "-m", "dexvip.evaluate", f"checkpoint={trained.checkpoint_path}", "episodes_per_object=3",
+         f"out_dir={tmp_path}", "noise=heavy", "worlds=3"],
+        cwd=paths.repo_root(), capture_output=True, text=True, timeout=120, env=env,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    lines = result.stdout.strip().splitlines()
+    assert SUMMARY_LINE.match(lines[-1]), lines[-1]
+    assert any(line.startswith("mug") for line in lines) and any(line.startswith("overall") for line in lines)
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["noise"] == "heavy" and results["run"]["trained_noise"] == "none"
+    assert results["episodes"] == 3 and results["episodes_per_second"] > 0
+    assert (tmp_path / "per_object.csv").read_text().splitlines()[-1].startswith("overall,3,")
+
+
+def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
+    cfg = trained.cfg
+    stats = observation_stats(trained.env.transform.state_dict())
+    trained_loc = stats["loc.-|-.joint_pos"].reshape(-1, 30).mean(0)  # one set, or the mean of the worlds' sets
+    protocol = smoke_protocol(cfg, stability=False)
+    env = build_env(OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)), protocol, 3, 0, stats)
+    try:
+        vecnorm = next(t for t in env.transform if t.__class__.__name__ == "VecNormV2")
+        before = {k: v.clone() for k, v in vecnorm.state_dict()["_extra_state"].items()}
+        assert torch.allclose(before["loc.-|-.joint_pos"], trained_loc.expand_as(before["loc.-|-.joint_pos"]))
+        specs = episode_schedule(("mug",), 3)
+        from dexvip.evaluate import ActorPolicy
+
+        run_batch(env, ActorPolicy(trained.actor, cfg.agent.model, "state", 64), specs, protocol,
+                  PostureJudge(None, {}))
+        after = vecnorm.state_dict()["_extra_state"]
+        assert all(torch.equal(before[k], after[k]) for k in before)
+        assert [w.task.episode_yaw for w in env.base_env.composer_envs] == pytest.approx([0, np.pi / 2, np.pi])
+    finally:
+        env.close()
+
+
+def test_pooled_statistics_average_the_worlds_whatever_their_layout():
+    per_world = {"loc.-|-.joint_pos": torch.arange(2 * 3 * 30.0).reshape(2, 3, 30), "count.-|-.joint_pos": torch.tensor(5)}
+    pooled = pooled_stats(per_world, {"joint_pos": torch.Size([30])}, worlds=4)
+    assert pooled["loc.-|-.joint_pos"].shape == (4, 30) and pooled["count.-|-.joint_pos"] == 5
+    assert torch.equal(pooled["loc.-|-.joint_pos"][0], per_world["loc.-|-.joint_pos"].reshape(6, 30).mean(0))
+    shared = pooled_stats({"loc.-|-.joint_pos": torch.ones(30)}, {"joint_pos": torch.Size([30])}, worlds=2)
+    assert torch.equal(shared["loc.-|-.joint_pos"], torch.ones(2, 30))
+    one_set = pooled_stats(per_world, {"joint_pos": torch.Size([30])}, worlds=None)
+    assert one_set["loc.-|-.joint_pos"].shape == (30,)
+
+
+def test_statistics_refuse_a_normaliser_that_saw_nothing():
+    assert observation_stats({"transforms.0.initialized": torch.tensor(False)}) is None
+    with pytest.raises(CheckpointError, match="no statistics"):
+        observation_stats({"transforms.0._extra_state": {}})
+
+
+def test_schedule_spreads_yaws_over_0_to_180_degrees():
+    specs = episode_schedule(("apple", "cup"), 5, selected=["cup"], record_per_object=2)
+    assert [s.object_index for s in specs] == [1] * 5
+    assert np.allclose(np.degrees([s.yaw for s in specs]), [0, 45, 90, 135, 180])
+    assert [s.record for s in specs] == [True, True, False, False, False]
+    with pytest.raises(EvaluationError, match="'bowl' is not in the run's object set"):
+        episode_schedule(("apple", "cup"), 5, selected=["bowl"])
+
+
+def _bad_input_cases(trained, tmp_path):
+    torn = tmp_path / "torn.pt"
+    torn.write_bytes(trained.checkpoint_path.read_bytes()[:1000])
+    empty = tmp_path / "empty_sweep"
+    empty.mkdir()
+    checkpoint = f"checkpoint={trained.checkpoint_path}"
+    return {
+        "missing": ([f"checkpoint={tmp_path / 'nope.pt'}"], "checkpoint not found"),
+        "torn": ([f"checkpoint={torn}"], "cannot be read"),
+        "other observations": ([checkpoint, "expected_obs=visual"], "trained with obs=state, not obs=visual"),
+        "unknown object": ([checkpoint, "only_objects=[teapot]"], "object 'teapot' is not in the run's object set"),
+        "empty sweep": ([f"sweep={empty}"], "holds no run checkpoint"),
+        "neither": ([], "give exactly one of checkpoint"),
+    }
+
+
+@pytest.mark.parametrize("case", ["missing", "torn", "other observations", "unknown object", "empty sweep", "neither"])
+def test_bad_input_exits_with_one_line(trained, tmp_path, case):
+    overrides, message = _bad_input_cases(trained, tmp_path)[case]
+    with pytest.raises(SystemExit) as exit_info:
+        run(evaluate_config(*overrides))
+    text = str(exit_info.value.code)
+    assert text.startswith("evaluate: ") and message in text and "\n" not in text
+
+
+def test_robustness_grid_rescales_and_reweighs_the_object(trained, tmp_path, capsys):
+    stats = observation_stats(trained.env.transform.state_dict())
+    cfg = OmegaConf.create(OmegaConf.to_container(trained.cfg, resolve=True))
+    protocol = smoke_protocol(cfg, stability=False)
+    nominal, variant = (build_env(cfg, protocol, 1, 0, stats, scale, mass) for scale, mass in ((1.0, None), (1.2, 0.5)))
+    try:
+        extent = [np.ptp(np.concatenate(e.base_env.composer_envs[0].task.objects.active_asset.pieces), axis=0)
+                  for e in (nominal, variant)]
+        assert np.allclose(extent[1], 1.2 * extent[0])
+        world = variant.base_env.composer_envs[0]
+        assert world.physics.model.body_mass[world.physics.bind(world.task.objects.body).element_id] == pytest.approx(0.5)
+    finally:
+        nominal.close()
+        variant.close()
+    run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path}", "episodes_per_object=1",
+                        "stability=false", "robustness.enabled=true", "robustness.masses=[0.5,1.5]",
+                        "robustness.scales=[1.2]", "robustness.episodes_per_object=1"))
+    grid = json.loads((tmp_path / "robustness.json").read_text())
+    assert [(c["mass"], c["scale"]) for c in grid["cells"]] == [(0.5, 1.2), (1.5, 1.2)]
+    assert all(c["overall"]["episodes"] == 1 for c in grid["cells"])
+    assert "success (%) by object mass" in capsys.readouterr().out
+
+
+@requires_render
+def test_video_of_an_episode_has_a_frame_every_few_steps(trained, tmp_path):
+    import imageio.v3 as iio
+
+    from dexvip.evaluate import ActorPolicy
+    from dexvip.video import VideoSettings
+
+    cfg = trained.cfg
+    protocol = smoke_protocol(cfg, stability=False)
+    settings = WorldSettings(OmegaConf.to_container(cfg, resolve=True),
+                             observation_stats(trained.env.transform.state_dict()))
+    specs = episode_schedule(("mug",), 2, record_per_object=1)
+    evaluation = evaluate_episodes(settings, ActorPolicy(trained.actor, cfg.agent.model, "state", 64), specs,
+                                   protocol, PostureJudge(None, {}), worlds=2,
+                                   video=VideoSettings(height=48, width=64, fps=25, every=5), video_dir=tmp_path)
+    videos = [r.video for r in evaluation.records]
+    assert videos[1] is None and videos[0].endswith("mug_000_yaw000.mp4")
+    frames = iio.imread(videos[0])
+    assert frames.shape == (protocol.total_steps // 5, 48, 64, 3)
+    assert frames[:, :8, :40].mean() < frames[:, 20:].mean()  # the caption band is dark
+
+
+def test_scripted_oracle_succeeds_on_an_object_it_lifts():
+    oracle = pytest.importorskip("dexvip.sim.oracle", reason="dexvip.sim.oracle (the lead's scripted oracle) is not written yet")
+    cfg = compose_config("experiment=smoke", "method=graff", "objects=quick", "env.episode_steps=200",
+                         "collector.normalize_observations=false")
+    # The oracle closes the hand at 0.6-0.7 of the episode and lifts until 0.9: a window of 20 steps fits its hold.
+    protocol = Protocol(200, 20, 1.0, 10, 0.03, 45.0)
+    names = ("apple", "cup", "mug")
+    specs = episode_schedule(names, 1)
+    policy = WorldPolicy(lambda task: oracle.OraclePolicy(task, oracle.OracleParams()))
+    evaluation = evaluate_episodes(WorldSettings(OmegaConf.to_container(cfg, resolve=True), None), policy, specs,
+                                   protocol, PostureJudge(None, {}), worlds=len(specs))
+    lifted = [r.spec.object_name for r in evaluation.records if r.result.lifted]
+    assert lifted, "the oracle lifted none of the quick objects"
+    assert all(evaluation.per_object[name]["success"] > 0 for name in lifted)
