@@ -1,0 +1,43 @@
+"""Every option of every config group composes against the schema; seed ranges expand."""
+
+from __future__ import annotations
+
+import pytest
+
+from dexvip import paths
+from dexvip.cli import expand_ranges
+from tests.conftest import compose_config
+
+GROUPS = sorted(p.name for p in paths.conf_dir().iterdir() if p.is_dir())
+OPTIONS = [(group, option.stem) for group in GROUPS for option in sorted((paths.conf_dir() / group).glob("*.yaml"))]
+
+
+def test_every_group_folder_has_options():
+    assert {"env", "obs", "objects", "noise", "reward", "method", "agent", "logger", "experiment", "priors"} <= set(GROUPS)
+
+
+@pytest.mark.parametrize(("group", "option"), OPTIONS, ids=[f"{g}={o}" for g, o in OPTIONS])
+def test_every_option_composes(group, option):
+    cfg = compose_config(f"{group}={option}")
+    assert cfg.env.episode_steps > 0 and cfg.agent.ppo.gamma == 0.99
+
+
+@pytest.mark.parametrize(
+    ("method", "reward"), [("dexvip", "full"), ("graff", "aff"), ("touch", "touch"), ("com", "com"), ("noprior", "succ"), ("dapg", "succ")]
+)
+def test_methods_set_their_reward_unless_the_command_line_does(method, reward):
+    assert compose_config(f"method={method}").reward.name == reward
+    assert compose_config(f"method={method}", "reward=aff_touch").reward.name == "aff_touch"
+
+
+def test_seed_ranges_expand_into_a_multirun():
+    assert expand_ranges(["seed=0..3", "noise=heavy"]) == ["--multirun", "seed=0,1,2,3", "noise=heavy"]
+    assert expand_ranges(["-m", "seed=2..3"]) == ["-m", "seed=2,3"]
+    assert expand_ranges(["seed=1"]) == ["seed=1"]
+    with pytest.raises(SystemExit):
+        expand_ranges(["seed=3..1"])
+
+
+def test_a_wrong_type_fails_at_composition():
+    with pytest.raises(Exception, match="lr"):
+        compose_config("agent.ppo.lr=fast")
