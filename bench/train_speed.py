@@ -66,8 +66,7 @@ def measure(workers: int, worlds: int, batches: int) -> tuple[float, float]:
         batch = next(iterator)
         ppo_update(loss, optimizer, batch, cfg.agent.ppo.epochs, minibatch, cfg.agent.ppo.max_grad_norm)
     train = frames * batches / (time.perf_counter() - start)
-    collector.shutdown()
-    env.close()
+    collector.shutdown()  # closes the env too
     return collect, train
 
 
