@@ -155,6 +155,18 @@ def test_an_object_starting_inside_the_table_is_an_error_naming_it(cfg):
         env.reset()
 
 
+def test_an_object_falling_through_the_table_is_an_error_naming_it(cfg):
+    env = make_world(cfg.env, cfg.obs, [_box_asset(name="ghost_box")], seed=0)
+    env.reset()
+    table = env.physics.named.model.geom_contype["table_top"]
+    env.physics.named.model.geom_conaffinity["table_top"] = 0
+    env.physics.named.model.geom_contype["table_top"] = 0
+    with pytest.raises(SimulationError, match="ghost_box.*fell through"):
+        for _ in range(100):
+            env.step(np.zeros(30))
+    env.physics.named.model.geom_contype["table_top"] = table
+
+
 @requires_render
 def test_visual_observables_have_documented_shapes_and_see_the_object():
     cfg = compose_config("objects=smoke", "obs=visual")

@@ -229,6 +229,17 @@ class GraspTask(composer.Task):
     def after_step(self, physics, random_state):
         del random_state
         self._update_quantities(physics)
+        self._check_above_table()
+
+    def _check_above_table(self) -> None:
+        """An object below the table top within the table's footprint fell through it: its collision pieces
+        are broken (a thrown object lands on the floor, outside the footprint)."""
+        x, y, z = self._quantities.object_com
+        if z < -0.05 and abs(x) < 0.45 and abs(y) < 0.45:
+            asset = self._objects.active_asset
+            raise SimulationError(
+                f"object '{asset.name}' ({asset.source}) fell through the table: check its collision pieces"
+            )
 
     def get_reward(self, physics):
         del physics
