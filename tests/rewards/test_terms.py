@@ -127,11 +127,30 @@ def test_unknown_pose_level_names_the_field():
         PoseReward(lambda n: TARGET, {"thumbs": 1.0}, 0.3)
 
 
-def test_a_priors_file_without_the_trained_object_names_it(tmp_path):
+def test_a_priors_file_without_the_trained_object_is_an_error_at_start(tmp_path):
+    import subprocess
+    import sys
+
     from dexvip.envs.factory import make_reward
 
-    cfg = compose_config("reward=full", "objects=custom", "objects.names=[mug]")
-    reward = make_reward(cfg)
-    assert dataclasses.is_dataclass(quantities())
+    cfg = compose_config("reward=full")
+    make_reward(cfg, ["mug", "apple"])
     with pytest.raises(ValueError, match="not_an_object"):
-        reward(quantities(object_name="not_an_object", **touching(0.5)))
+        make_reward(cfg, ["mug", "not_an_object"])
+    # The same through the command line: one line naming the object and the file, before training.
+    result = subprocess.run(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", "reward=full", "objects=custom",
+         f"objects.mesh_files=[{_box_mesh(tmp_path)}]", f"hydra.run.dir={tmp_path / 'run'}"],
+        capture_output=True, text=True, timeout=180,
+    )
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "box_mesh" in result.stderr
+    assert not (tmp_path / "run" / "metrics.jsonl").exists()
+
+
+def _box_mesh(folder):
+    import trimesh
+
+    path = folder / "box_mesh.stl"
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(path)
+    return path

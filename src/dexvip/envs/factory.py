@@ -17,12 +17,16 @@ from dexvip.sim.world import load_assets, make_world
 NORMALIZED_KEYS = ("joint_pos", "joint_vel", "hand_aff_dist")
 
 
-def make_reward(cfg) -> RewardFunction:
+def make_reward(cfg, object_names) -> RewardFunction:
+    """The reward of ``cfg.reward``; with a pose term, the priors file must hold every object trained on
+    (checked here, before any training time is spent)."""
     target_pose = None
     if cfg.reward.pose:
         from dexvip.priors import load_priors
 
         target_pose = load_priors(cfg.priors.path).target_pose
+        for name in object_names:
+            target_pose(name)
     return make_reward_function(cfg.reward, target_pose)
 
 
@@ -33,7 +37,7 @@ def make_base_env(
     torch.set_num_threads(1)
     assets = load_assets(cfg.objects, object_scale)
     composer_envs = [make_world(cfg.env, cfg.obs, assets, None, object_mass) for _ in range(worlds)]
-    env = GraspEnv(composer_envs, make_reward(cfg))
+    env = GraspEnv(composer_envs, make_reward(cfg, [a.name for a in assets]))
     if seed is not None:
         env.set_seed(seed)
     return env
