@@ -28,6 +28,11 @@ class GraspEnvironment(composer.Environment):
         # Composer compiles in __init__ and again at the first reset; the task changes nothing in the MJCF
         # per episode (``initialize_episode_mjcf`` is a no-op), so the first compilation serves.
         self._mjcf_never_compiled = False
+        self._substep_hooks = self._has_substep_hooks()
+
+    def add_extra_hook(self, hook_name, hook_callable):
+        super().add_extra_hook(hook_name, hook_callable)
+        self._substep_hooks = self._has_substep_hooks()
 
     def set_time_limit_steps(self, control_steps: int) -> None:
         """End episodes after ``control_steps`` control steps instead of the task's ``episode_steps``.
@@ -64,7 +69,7 @@ class GraspEnvironment(composer.Environment):
                 updater.update()
 
     def step(self, action):
-        if self._reset_next_step or self._has_substep_hooks():
+        if self._reset_next_step or self._substep_hooks:
             return super().step(action)
         self._hooks.before_step(self._physics_proxy, action, self._random_state)
         self._observation_updater.prepare_for_next_control_step()
