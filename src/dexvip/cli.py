@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Callable
 
 _RANGE = re.compile(r"^(?P<key>[\w.]*seed)=(?P<low>-?\d+)\.\.(?P<high>-?\d+)$")
 
@@ -32,3 +33,23 @@ def expand_ranges(argv: list[str]) -> list[str]:
 def prepare_argv() -> None:
     """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it."""
     sys.argv[1:] = expand_ranges(sys.argv[1:])
+
+
+def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None = None) -> None:
+    """Run ``task`` as a Hydra app on ``conf/<config_name>.yaml``, with ``schemas`` registered in Hydra's
+    ConfigStore first (so the YAML can extend them in its defaults list) and ``seed=a..b`` expanded."""
+    import hydra
+
+    from dexvip import paths
+
+    prepare_argv()
+    register_schemas(schemas or {})
+    hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(task)()
+
+
+def register_schemas(schemas: dict[str, type]) -> None:
+    """Store structured-config schemas in Hydra's ConfigStore under the given names."""
+    from hydra.core.config_store import ConfigStore
+
+    for name, node in schemas.items():
+        ConfigStore.instance().store(name=name, node=node)

@@ -904,18 +904,20 @@ def run(ecfg: DictConfig) -> dict:
     return overall
 
 
+SCHEMAS = {"evaluate_schema": EvaluateConfig}
+
+
 def register_config() -> None:
     """Register the schema ``conf/evaluate.yaml`` extends."""
-    from hydra.core.config_store import ConfigStore
+    from dexvip.cli import register_schemas
 
-    ConfigStore.instance().store(name="evaluate_schema", node=EvaluateConfig)
+    register_schemas(SCHEMAS)
 
 
 def main() -> None:
-    import hydra
+    from dexvip.cli import run_hydra
 
-    register_config()
-    hydra.main(config_path=str(paths.conf_dir()), config_name="evaluate", version_base="1.3")(run)()
+    run_hydra("evaluate", run, SCHEMAS)
 
 
 if __name__ == "__main__":

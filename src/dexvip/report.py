@@ -37,7 +37,6 @@ import numpy as np
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from dexvip import paths
 from dexvip.errors import UserError
 from dexvip.logs import read_metrics
 from dexvip.metrics import METRICS, aggregate_summaries, bootstrap_interval, mean_std, paired_difference
@@ -611,18 +610,20 @@ def run(rcfg) -> Path:
     return out
 
 
+SCHEMAS = {"report_schema": ReportConfig}
+
+
 def register_config() -> None:
     """Register the schema ``conf/report.yaml`` extends."""
-    from hydra.core.config_store import ConfigStore
+    from dexvip.cli import register_schemas
 
-    ConfigStore.instance().store(name="report_schema", node=ReportConfig)
+    register_schemas(SCHEMAS)
 
 
 def main() -> None:
-    import hydra
+    from dexvip.cli import run_hydra
 
-    register_config()
-    hydra.main(config_path=str(paths.conf_dir()), config_name="report", version_base="1.3")(run)()
+    run_hydra("report", run, SCHEMAS)
 
 
 if __name__ == "__main__":

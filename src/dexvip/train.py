@@ -24,19 +24,17 @@ import signal
 import time
 from pathlib import Path
 
-import hydra
 import numpy as np
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import VecNormV2
 
-from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import make_actor_critic
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
 from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
-from dexvip.cli import prepare_argv
+from dexvip.cli import run_hydra
 from dexvip.config import register_configs
 from dexvip.demos import load_demos, normalized
 from dexvip.envs.factory import make_env
@@ -316,9 +314,8 @@ def _run(cfg: DictConfig) -> float:
 
 
 def main() -> None:
-    prepare_argv()
     register_configs()
-    hydra.main(config_path=str(paths.conf_dir()), config_name="config", version_base="1.3")(run)()
+    run_hydra("config", run)
 
 
 if __name__ == "__main__":

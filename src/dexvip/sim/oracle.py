@@ -27,13 +27,11 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
-import hydra
 import mujoco
 import numpy as np
-from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
-from dexvip import config, paths
+from dexvip import config
 from dexvip.sim import adroit_model
 
 IK_JOINTS = adroit_model.ARM_JOINTS + ("WRJ1", "WRJ0")
@@ -346,14 +344,20 @@ def run(cfg) -> dict[str, list[EpisodeResult]]:
     return results
 
 
+SCHEMAS = {"oracle_schema": OracleRunConfig}
+
+
 def register_configs() -> None:
     """Register the schema of ``conf/oracle.yaml`` (``defaults: [oracle_schema, ...]``)."""
-    ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
+    from dexvip.cli import register_schemas
+
+    register_schemas(SCHEMAS)
 
 
 def main() -> None:
-    register_configs()
-    hydra.main(config_path=str(paths.conf_dir()), config_name="oracle", version_base="1.3")(run)()
+    from dexvip.cli import run_hydra
+
+    run_hydra("oracle", run, SCHEMAS)
 
 
 if __name__ == "__main__":
