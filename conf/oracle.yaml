@@ -21,11 +21,11 @@ hydra:
 oracle:
   approach_end: 0.25
   descend_end: 0.45
-  fingers_end: 0.6
+  fingers_end: 0.55
   thumb_start: 0.25
   thumb_end: 0.45
-  lift_start: 0.7
-  lift_end: 0.9
+  lift_start: 0.57
+  lift_end: 0.75
   hover_height: 0.1
   grasp_height: 0.0
   back_offset: 0.0

@@ -201,8 +201,8 @@ def test_scripted_oracle_succeeds_on_an_object_it_lifts():
     oracle = pytest.importorskip("dexvip.sim.oracle", reason="dexvip.sim.oracle (the lead's scripted oracle) is not written yet")
     cfg = compose_config("experiment=smoke", "method=graff", "objects=quick", "env.episode_steps=200",
                          "collector.normalize_observations=false")
-    # The oracle closes the hand at 0.6-0.7 of the episode and lifts until 0.9: a window of 20 steps fits its hold.
-    protocol = Protocol(200, 20, 1.0, 10, 0.03, 45.0)
+    # The paper's protocol: grasped at each of the last 50 of 200 steps (the oracle lifts from 0.57 of the episode).
+    protocol = Protocol(200, 50, 1.0, 10, 0.03, 45.0)
     names = ("apple", "cup", "mug")
     specs = episode_schedule(names, 1)
     policy = WorldPolicy(lambda task: oracle.OraclePolicy(task, oracle.OracleParams()))

@@ -46,12 +46,12 @@ class OracleParams:
 
     approach_end: float = 0.25
     descend_end: float = 0.45
-    fingers_end: float = 0.6
+    fingers_end: float = 0.55
     # The thumb closes to its opposed pose during the descent, behind the object; the fingers close after.
     thumb_start: float = 0.25
     thumb_end: float = 0.45
-    lift_start: float = 0.7
-    lift_end: float = 0.9
+    lift_start: float = 0.57
+    lift_end: float = 0.75
     hover_height: float = 0.1
     grasp_height: float = 0.0
     # The grasp site goes this far behind the grasp point along the heading, plus ``depth_offset`` times the
