@@ -9,6 +9,8 @@ model:
   # The paper's policy: a unit-variance Gaussian with a learned mean.
   learned_std: false
   init_std: 1.0
+  # true: the mean passes through a tanh, staying inside the [-1, 1] action box.
+  bounded_mean: false
 ppo:
   gamma: 0.99
   lmbda: 0.95

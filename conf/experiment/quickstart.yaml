@@ -4,7 +4,8 @@
 #
 # What makes it learn on a CPU budget (none of it simplifies the task): 20 worlds stepped in one process
 # (TorchRL's per-step cost shared by 20 worlds), observation normalisation, a learned action std that
-# starts at 0.5 (the paper's fixed unit variance saturates half of the [-1, 1] action range with noise),
+# starts at 0.5 (the paper's fixed unit variance saturates half of the [-1, 1] action range with noise)
+# and a tanh-bounded mean (outside the box the env clips and the mean drifts unchecked),
 # a larger learning rate than the paper's 150M-frame 5e-5, and rewards scaled for the critic (episode
 # returns of hundreds otherwise dominate the encoder it shares with the actor).
 defaults:
@@ -22,6 +23,7 @@ agent:
   model:
     learned_std: true
     init_std: 0.5
+    bounded_mean: true
   ppo:
     lr: 1.0e-4
     minibatches: 4

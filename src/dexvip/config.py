@@ -119,6 +119,8 @@ class ModelConfig:
     head_hidden: list[int] = field(default_factory=list)
     learned_std: bool = MISSING
     init_std: float = MISSING
+    # The paper's mean is unbounded; a tanh keeps it inside the [-1, 1] action box.
+    bounded_mean: bool = False
 
 
 @dataclasses.dataclass

@@ -79,6 +79,9 @@ class Trainer:
         )
         self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
+        if cfg.device != "cpu" and not torch.cuda.is_available():
+            raise SystemExit(f"device={cfg.device}: CUDA is not available here (use device=cpu)")
+        self.loss.to(cfg.device)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.agent.ppo.lr)
         self.frames = 0
         self.iteration = 0

@@ -23,6 +23,7 @@ def paper_model_cfg(**overrides) -> SimpleNamespace:
         head_hidden=[],
         learned_std=False,
         init_std=1.0,
+        bounded_mean=False,
     )
     cfg.update(overrides)
     return SimpleNamespace(**cfg)

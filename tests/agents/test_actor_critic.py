@@ -135,3 +135,20 @@ def test_invalid_model_configs():
         make_actor_critic(paper_model_cfg(), "pixels")
     with pytest.raises(ModelConfigError, match="init_std"):
         make_actor_critic(paper_model_cfg(init_std=0.0), "state")
+
+
+def test_bounded_mean_stays_inside_the_action_box():
+    from tensordict import TensorDict
+
+    actor, _ = make_actor_critic(paper_model_cfg(bounded_mean=True), "state")
+    data = TensorDict(
+        {"joint_pos": torch.randn(64, 30) * 100, "joint_vel": torch.randn(64, 30) * 100,
+         "hand_aff_dist": torch.randn(64, 200) * 100, "touch": torch.ones(64, 21)},
+        batch_size=[64],
+    )
+    with torch.no_grad():
+        for layer in actor.modules():
+            if isinstance(layer, torch.nn.Linear):
+                layer.weight.fill_(1.0)
+        loc = actor(data)["loc"]
+    assert loc.abs().max() <= 1.0 and loc.abs().max() > 0.99

@@ -175,8 +175,8 @@ def make_actor_critic(
     """The actor and the critic, sharing one encoder (same module, same parameters).
 
     ``model_cfg`` fields: those of :func:`make_encoder`, plus ``head_hidden`` (hidden layer sizes of each
-    head, may be empty), ``learned_std`` (bool) and ``init_std`` (> 0, the policy's standard deviation, fixed
-    or initial).
+    head, may be empty), ``learned_std`` (bool), ``init_std`` (> 0, the policy's standard deviation, fixed
+    or initial) and ``bounded_mean`` (bool: the mean passes through a tanh).
 
     The actor reads the observation keys and writes ``"loc"``, ``"scale"``, ``"action"`` (unsquashed Gaussian
     sample; the mean in deterministic mode) and ``"action_log_prob"``. The critic writes ``"state_value"``.
@@ -186,9 +186,14 @@ def make_actor_critic(
         raise ModelConfigError(f"model.init_std must be > 0, got {model_cfg.init_std}")
     encoder, embedding_dim = make_encoder(model_cfg, obs, image_size)
     head_hidden = list(model_cfg.head_hidden)
+    # A tanh keeps the mean inside the action box: outside it the env clips, the reward stops depending on the
+    # mean and nothing pulls it back (the Gaussian's samples still reach beyond [-1, 1]).
+    mean_head = make_head(embedding_dim, head_hidden, action_dim, ACTOR_HEAD_GAIN)
+    if model_cfg.bounded_mean:
+        mean_head = nn.Sequential(mean_head, nn.Tanh())
     actor_head = TensorDictModule(
         nn.Sequential(
-            make_head(embedding_dim, head_hidden, action_dim, ACTOR_HEAD_GAIN),
+            mean_head,
             AddStateIndependentNormalScale(
                 action_dim,
                 scale_mapping="exp",
