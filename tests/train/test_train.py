@@ -87,3 +87,26 @@ def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
     assert result.returncode != 0
     assert str(checkpoint) in result.stderr
     assert "Traceback" not in result.stderr
+
+
+@pytest.mark.slow
+def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
+    import signal
+    import time
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", "collector.total_frames=1000000",
+         "checkpoint_interval=1000000", "eval.after_training=false", f"hydra.run.dir={tmp_path}"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+    )
+    metrics = tmp_path / "metrics.jsonl"
+    deadline = time.monotonic() + 120
+    while not (metrics.exists() and metrics.read_text().strip()) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 0, stderr[-2000:]
+    state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert 0 < state["frames"] < 1_000_000
+    assert state["frames"] == records(tmp_path)[-1]["frames"]
