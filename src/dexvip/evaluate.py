@@ -46,9 +46,8 @@ from typing import Any, Optional
 import numpy as np
 import torch
 from omegaconf import MISSING, DictConfig, OmegaConf
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from torchrl.envs import TransformedEnv, VecNormV2
-from torchrl.envs.transforms import Transform
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from dexvip import paths
@@ -162,35 +161,6 @@ def batch_seed(seed: int, batch: int) -> int:
     return (seed * 1_000_003 + batch * 7_919 + 12_345) % (2**31 - 1)
 
 
-class NextEpisodes(Transform):
-    """Hands the next reset's objects and yaws to ``GraspEnv`` (its ``episode_object``/``episode_yaw`` entries).
-
-    ``TransformedEnv`` passes only the reset and state keys of a reset's input to its base env, so the entries
-    are written here, in the transforms' pre-reset hook, which sees the tensordict the base env receives.
-    """
-
-    def __init__(self):
-        super().__init__()
-        self._pending: tuple[torch.Tensor, torch.Tensor] | None = None
-
-    def set_next(self, objects: Sequence[int], yaws: Sequence[float]) -> None:
-        self._pending = (
-            torch.tensor(objects, dtype=torch.int64).unsqueeze(-1),
-            torch.tensor(yaws, dtype=torch.float64).unsqueeze(-1),
-        )
-
-    def _reset_env_preprocess(self, tensordict: TensorDictBase | None) -> TensorDictBase | None:
-        if self._pending is None:
-            return tensordict
-        if tensordict is None:
-            tensordict = TensorDict(batch_size=self.parent.batch_size)
-        objects, yaws = self._pending
-        tensordict.set("episode_object", objects)
-        tensordict.set("episode_yaw", yaws)
-        self._pending = None
-        return tensordict
-
-
 # ----- environment ----------------------------------------------------------------------------------------
 def observation_stats(transform_state: dict) -> dict | None:
     """The ``VecNormV2`` statistics in an env transform's ``state_dict`` (its extra-state layout: ``loc``, ``var``
@@ -246,7 +216,7 @@ def build_env(
     object_mass: float | None = None,
 ) -> TransformedEnv:
     """An in-process env of ``worlds`` worlds with the run's transforms, the normaliser loaded and frozen, a
-    time limit of ``protocol.total_steps`` steps, and a :class:`NextEpisodes` transform last. ``stats``: the
+    time limit of ``protocol.total_steps`` steps. ``stats``: the
     run's normaliser statistics (:func:`observation_stats`), pooled over its worlds here."""
     from dexvip.envs.factory import make_base_env, make_env_transforms
 
@@ -263,7 +233,6 @@ def build_env(
         state = pooled_stats(stats, shapes, None if vecnorm.reduce_batch_dims else worlds)
         vecnorm.load_state_dict({"initialized": torch.tensor(True), "_extra_state": state})
         vecnorm.freeze()
-    env.append_transform(NextEpisodes())
     env.set_seed(seed)
     return env
 
@@ -415,8 +384,7 @@ def run_batch(
     if not 0 < len(specs) <= n:
         raise ValueError(f"{len(specs)} episodes for {n} worlds")
     padded = list(specs) + [specs[-1]] * (n - len(specs))  # spare worlds repeat an episode, then are dropped
-    next_episodes = next(t for t in env.transform if isinstance(t, NextEpisodes))
-    next_episodes.set_next([s.object_index for s in padded], [s.yaw for s in padded])
+    base.select_next_episodes([s.object_index for s in padded], [s.yaw for s in padded])
     bodies = [world.physics.bind(world.task.objects.body).element_id for world in worlds]
     for world in worlds:
         world.physics.data.xfrc_applied[:] = 0.0

@@ -56,11 +56,15 @@ def test_reward_is_the_weighted_sum_of_its_logged_terms(cfg):
     assert (terms["aff"] < 0).all(), "the open hand starts away from the affordance region"
 
 
-def test_episode_object_and_yaw_can_be_chosen_at_reset(cfg):
-    env = make_base_env(cfg, 2, seed=0)
-    td = env.reset(env.reset().update({"episode_object": torch.tensor([[2], [1]]), "episode_yaw": torch.tensor([[0.5], [1.0]])}))
-    assert td["object_index"].flatten().tolist() == [2, 1]
+def test_episode_object_and_yaw_can_be_chosen_for_the_next_reset(cfg):
+    env = make_env(cfg, 1, 2, seed=0, normalize=True)
+    env.base_env.select_next_episodes([2, None], [0.5, 1.0])
+    td = env.reset()
+    assert td["object_index"][0].item() == 2
     torch.testing.assert_close(td["episode_yaw_rad"].flatten(), torch.tensor([0.5, 1.0]))
+    # Only the next reset: the one after samples again.
+    yaws = {round(env.reset()["episode_yaw_rad"][0].item(), 6) for _ in range(3)}
+    assert 0.5 not in yaws
 
 
 def test_a_physics_blow_up_truncates_the_episode_and_is_flagged(cfg):

@@ -32,8 +32,8 @@ FLAG_KEYS = ("grasped", "lifted", "diverged")
 class GraspEnv(EnvBase):
     """TorchRL view of ``N`` ``dexvip.sim.environment.GraspEnvironment`` worlds (batch size ``[N]``).
 
-    Reset accepts optional ``episode_object`` (int64 ``[N, 1]``, index into the object set; -1 samples) and
-    ``episode_yaw`` (float ``[N, 1]``, rad; NaN samples) entries: the evaluation protocol uses them.
+    ``select_next_episodes`` fixes the objects and yaws of the next reset (the evaluation protocol uses it);
+    otherwise every reset samples them.
     Seeding world ``i`` with ``seed + i`` makes the batch reproducible and its worlds distinct.
     """
 
@@ -114,23 +114,26 @@ class GraspEnv(EnvBase):
         )
         return out
 
+    def select_next_episodes(self, objects: Sequence[int | None], yaws: Sequence[float | None]) -> None:
+        """Fix world ``i``'s next episode: object ``objects[i]`` (index into the set) at yaw ``yaws[i]`` (rad);
+        ``None`` samples it. Applies to the next reset of each world only.
+
+        A method rather than reset-tensordict entries: ``TransformedEnv`` passes a reset's input to its base
+        env without such entries.
+        """
+        if len(objects) != len(self._envs) or len(yaws) != len(self._envs):
+            raise ValueError(f"select_next_episodes needs one object and one yaw per world ({len(self._envs)})")
+        for task, index, yaw in zip(self._tasks, objects, yaws):
+            task.select_next_episode(index, yaw)
+
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
         n = len(self._envs)
         mask = np.ones(n, bool)
-        objects = np.full(n, -1)
-        yaws = np.full(n, np.nan)
-        if tensordict is not None:
-            if "_reset" in tensordict.keys():
-                mask = tensordict["_reset"].reshape(n).numpy()
-            if "episode_object" in tensordict.keys():
-                objects = tensordict["episode_object"].reshape(n).numpy()
-            if "episode_yaw" in tensordict.keys():
-                yaws = tensordict["episode_yaw"].reshape(n).numpy()
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict["_reset"].reshape(n).numpy()
         for i in np.flatnonzero(mask):
-            task = self._tasks[i]
-            task.select_next_episode(int(objects[i]) if objects[i] >= 0 else None, None if np.isnan(yaws[i]) else float(yaws[i]))
             self._last[i] = self._envs[i].reset().observation
-            task.select_next_episode(None, None)
+            self._tasks[i].select_next_episode(None, None)
             self._last_terms[i] = 0.0
             self._diverged[i] = False
         out = self._pack()
