@@ -9,9 +9,8 @@ along ±x, ±y, ±z in turn, ``perturbation_steps`` steps each, while the policy
 limit is extended for that phase (``GraspEnvironment.set_time_limit_steps``); the task keeps its episode length.
 
 The policy and the observation normaliser come from the checkpoint; the normaliser is frozen, so evaluation
-leaves its statistics unchanged. A run that kept one set of statistics per world (``VecNormV2`` without
-``reduce_batch_dims``) is evaluated with their average (the mean of the per-world running first and second
-moments, which share one count) in all worlds: every world saw the same distribution.
+leaves its statistics unchanged (training keeps one set of statistics for all its worlds, so it fits the
+evaluation's batch of any size).
 
 Episodes run batched over ``worlds`` worlds (one TorchRL step for all), optionally in ``workers`` processes;
 each batch of episodes is seeded from (``seed``, batch index), so results do not depend on ``workers``.
@@ -164,7 +163,7 @@ def batch_seed(seed: int, batch: int) -> int:
 # ----- environment ----------------------------------------------------------------------------------------
 def observation_stats(transform_state: dict) -> dict | None:
     """The ``VecNormV2`` statistics in an env transform's ``state_dict`` (its extra-state layout: ``loc``, ``var``
-    and ``count`` entries per key, per training world), or ``None`` if the run had no normaliser; raises if it
+    and ``count`` entries per key), or ``None`` if the run had no normaliser; raises if it
     has one that never saw an observation."""
     found = [value for key, value in transform_state.items()
              if key.endswith("._extra_state") and isinstance(value, dict) and any(k.startswith("loc") for k in value)]
@@ -173,22 +172,6 @@ def observation_stats(transform_state: dict) -> dict | None:
     if any(key.endswith("._extra_state") and value == {} for key, value in transform_state.items()):
         raise CheckpointError("the checkpoint's observation normaliser has no statistics (no step was collected)")
     return None
-
-
-def pooled_stats(stats: dict, feature_shapes: dict[str, torch.Size], worlds: int | None) -> dict:
-    """``stats`` averaged over the training worlds (all leading dimensions before a key's feature shape), then
-    repeated for ``worlds`` evaluation worlds (``None``: one set for all, as ``reduce_batch_dims`` keeps them).
-    The running first and second moments of all worlds share one count, so their mean is the moments of all
-    worlds' observations together."""
-    pooled = {}
-    for name, value in stats.items():
-        if name.startswith("count"):
-            pooled[name] = value.clone()
-            continue
-        shape = feature_shapes[name.split(VecNormV2.SEP, 1)[1]]
-        mean = value.reshape(-1, *shape).mean(0)
-        pooled[name] = mean if worlds is None else mean.expand(worlds, *shape).clone()
-    return pooled
 
 
 def _container(node: Any) -> dict:
@@ -217,7 +200,7 @@ def build_env(
 ) -> TransformedEnv:
     """An in-process env of ``worlds`` worlds with the run's transforms, the normaliser loaded and frozen, a
     time limit of ``protocol.total_steps`` steps. ``stats``: the
-    run's normaliser statistics (:func:`observation_stats`), pooled over its worlds here."""
+    run's normaliser statistics (:func:`observation_stats`)."""
     from dexvip.envs.factory import make_base_env, make_env_transforms
 
     normalize = bool(cfg.collector.normalize_observations)
@@ -229,8 +212,8 @@ def build_env(
     env = TransformedEnv(base, make_env_transforms(cfg, normalize))
     if normalize:
         vecnorm = next(t for t in env.transform if isinstance(t, VecNormV2))
-        shapes = {key: base.observation_spec[key].shape[1:] for key in vecnorm.in_keys}
-        state = pooled_stats(stats, shapes, None if vecnorm.reduce_batch_dims else worlds)
+        # Training keeps one set of statistics for all worlds (``reduce_batch_dims``): it fits any batch size.
+        state = {key: value.clone() for key, value in stats.items()}
         vecnorm.load_state_dict({"initialized": torch.tensor(True), "_extra_state": state})
         vecnorm.freeze()
     env.set_seed(seed)

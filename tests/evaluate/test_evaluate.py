@@ -26,7 +26,6 @@ from dexvip.evaluate import (
     episode_schedule,
     evaluate_episodes,
     observation_stats,
-    pooled_stats,
     register_config,
     run,
     run_batch,
@@ -99,17 +98,6 @@ def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
         assert [w.task.episode_yaw for w in env.base_env.composer_envs] == pytest.approx([0, np.pi / 2, np.pi])
     finally:
         env.close()
-
-
-def test_pooled_statistics_average_the_worlds_whatever_their_layout():
-    per_world = {"loc.-|-.joint_pos": torch.arange(2 * 3 * 30.0).reshape(2, 3, 30), "count.-|-.joint_pos": torch.tensor(5)}
-    pooled = pooled_stats(per_world, {"joint_pos": torch.Size([30])}, worlds=4)
-    assert pooled["loc.-|-.joint_pos"].shape == (4, 30) and pooled["count.-|-.joint_pos"] == 5
-    assert torch.equal(pooled["loc.-|-.joint_pos"][0], per_world["loc.-|-.joint_pos"].reshape(6, 30).mean(0))
-    shared = pooled_stats({"loc.-|-.joint_pos": torch.ones(30)}, {"joint_pos": torch.Size([30])}, worlds=2)
-    assert torch.equal(shared["loc.-|-.joint_pos"], torch.ones(2, 30))
-    one_set = pooled_stats(per_world, {"joint_pos": torch.Size([30])}, worlds=None)
-    assert one_set["loc.-|-.joint_pos"].shape == (30,)
 
 
 def test_statistics_refuse_a_normaliser_that_saw_nothing():
