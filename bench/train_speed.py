@@ -37,23 +37,19 @@ def config(workers: int, worlds: int):
 
 
 def measure(workers: int, worlds: int, batches: int) -> tuple[float, float]:
-    from torchrl.collectors import Collector
-
     from dexvip.agents.models import make_actor_critic
     from dexvip.agents.ppo import make_ppo_loss, ppo_update
     from dexvip.envs.factory import make_env
+    from dexvip.train import make_collector
 
     cfg = config(workers, worlds)
     torch.manual_seed(0)
-    env = make_env(cfg, workers, worlds, seed=0, normalize=True)
+    env = make_env(cfg, worlds, seed=0, normalize=True) if workers == 1 else None
     actor, critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
     loss, _ = make_ppo_loss(actor, critic, cfg.agent.ppo)
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.agent.ppo.lr)
     frames = cfg.collector.frames_per_batch
-    collector = Collector(
-        env, actor, frames_per_batch=frames, total_frames=frames * (2 * batches + 1),
-        reset_at_each_iter=True, auto_register_policy_transforms=False,
-    )
+    collector = make_collector(cfg, actor, frames * (2 * batches + 1), env)
     iterator = iter(collector)
     next(iterator)  # warm-up: worker start, first compilation
     start = time.perf_counter()
@@ -65,6 +61,8 @@ def measure(workers: int, worlds: int, batches: int) -> tuple[float, float]:
     for _ in range(batches):
         batch = next(iterator)
         ppo_update(loss, optimizer, batch, cfg.agent.ppo.epochs, minibatch, cfg.agent.ppo.max_grad_norm)
+        if workers > 1:
+            collector.update_policy_weights_()
     train = frames * batches / (time.perf_counter() - start)
     collector.shutdown()  # closes the env too
     return collect, train

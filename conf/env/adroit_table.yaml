@@ -18,6 +18,11 @@ camera_pos: [0.0, 0.2, 0.25]
 camera_pitch_deg: 45.0
 camera_fovy_deg: 70.0
 affordance_splat_radius: 1
+# absolute: an action in [-1, 1]^30 maps onto each actuator's range (the paper's, DAPG's); relative: it moves
+# each actuator's target by action * relative_action_step * (range width) per control step (see
+# dexvip.sim.task.TaskConfig).
+action_mode: absolute
+relative_action_step: 0.02
 physics:
   # Supp. Table E (from DAPG): sliding, torsional, rolling friction on hand, object and table.
   friction: [1.0, 0.5, 0.01]

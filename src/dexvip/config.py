@@ -8,6 +8,7 @@ paper's constants and the presets are written in the YAML files of ``conf/``.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import field
 from typing import Optional
 
@@ -27,6 +28,13 @@ class PhysicsConfig:
     object_condim: int = MISSING
 
 
+class ActionMode(enum.Enum):
+    """How an action in [-1, 1]^30 sets the actuator targets (see ``dexvip.sim.task.TaskConfig``)."""
+
+    absolute = "absolute"
+    relative = "relative"
+
+
 @dataclasses.dataclass
 class EnvConfig:
     """The grasping world: timing (s), episode length (control steps), placement, camera (forearm frame, m)."""
@@ -44,6 +52,8 @@ class EnvConfig:
     camera_pitch_deg: float = MISSING
     camera_fovy_deg: float = MISSING
     affordance_splat_radius: int = MISSING
+    action_mode: ActionMode = ActionMode.absolute
+    relative_action_step: float = 0.0
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
 
 
@@ -90,6 +100,8 @@ class RewardConfig:
     pose: float = 0.0
     touch: float = 0.0
     com: float = 0.0
+    lift: float = 0.0
+    lift_height: float = 0.1
     aff_threshold: float = 0.0
     aff_distance_cap: Optional[float] = None
     touch_fraction_threshold: float = 0.3

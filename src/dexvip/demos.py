@@ -12,6 +12,7 @@ their raw units (the env's keys, see ``dexvip.envs.grasp_env``):
     touch          (N, T, 21)    float32, 0/1
     hand_aff_dist  (N, T, 200)   float32, m
     action         (N, T, 30)    float32, in [-1, 1]
+    action_mode    ()            str, optional: the ``env.action_mode`` the actions are for ("absolute" if absent)
 
 Any file in this format works (e.g. converted VR or teleoperation demonstrations; none ship here: the paper's
 mocap demonstrations were recorded by GRAFF's authors in VR). Objects without demonstrations borrow those of
@@ -103,10 +104,16 @@ def read_demo_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_demos(path: str | os.PathLike, assets: Sequence) -> Demos:
+def load_demos(path: str | os.PathLike, assets: Sequence, action_mode: str = "absolute") -> Demos:
     """The frames of the demonstrations for the objects ``assets`` (``ObjectAsset``s), borrowing by similarity
-    where an object has none."""
+    where an object has none. Their actions must be for ``action_mode`` (``env.action_mode``)."""
     arrays = read_demo_file(path)
+    recorded_mode = str(arrays["action_mode"]) if "action_mode" in arrays else "absolute"
+    if recorded_mode != action_mode:
+        raise DemoError(
+            f"demonstrations {path} hold {recorded_mode} actions but env.action_mode={action_mode}: record them "
+            f"with env.action_mode={action_mode}"
+        )
     names = arrays["objects"].astype(str)
     available = sorted(set(names))
     if not available:
@@ -134,7 +141,7 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
     """Run the oracle ``per_object`` times per object at evenly spaced yaws and write the demo file."""
     from dexvip.sim.objects import load_object
     from dexvip.sim.oracle import OracleParams, OraclePolicy
-    from dexvip.sim.world import make_world
+    from dexvip.sim.world import action_mode_name, make_world
 
     params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(cfg.oracle).items()})
     buffers: dict[str, list] = {k: [] for k in (*WIDTHS, "objects", "yaws", "lifted")}
@@ -167,6 +174,7 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
     arrays = {key: np.stack(buffers[key]) if buffers[key] else np.zeros((0, 0, WIDTHS[key]), np.float32) for key in WIDTHS}
     arrays.update(
         version=np.array(DEMO_VERSION), objects=np.array(buffers["objects"], dtype=str),
+        action_mode=np.array(action_mode_name(cfg.env)),
         yaws=np.array(buffers["yaws"], float), lifted=np.array(buffers["lifted"], bool),
     )
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; worker processes inherit it
 
 import copy
+import functools
 import json
 import logging
 import random
@@ -41,7 +42,7 @@ from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
-from dexvip.sim.world import load_assets
+from dexvip.sim.world import action_mode_name, load_assets
 
 log = logging.getLogger("dexvip.train")
 
@@ -51,6 +52,31 @@ CHECKPOINT_NAME = "checkpoints/last.pt"
 def iteration_seed(seed: int, iteration: int) -> int:
     """The seed of iteration ``iteration`` of a run with seed ``seed`` (distinct across both)."""
     return (seed * 1_000_003 + iteration * 7_919) % (2**31 - 1)
+
+
+def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_state: dict | None = None):
+    """TorchRL's collector of ``frames`` frames: over ``env`` in this process when ``collector.workers`` is 1,
+    else over ``collector.workers`` processes, each with its own env of ``worlds_per_worker`` worlds (started
+    from ``transform_state``, worlds seeded from ``seed + i * worlds_per_worker``) and a copy of the policy,
+    which ``update_policy_weights_()`` refreshes."""
+    from torchrl.collectors import Collector, MultiSyncCollector
+
+    common = dict(
+        frames_per_batch=cfg.collector.frames_per_batch,
+        total_frames=frames,
+        reset_at_each_iter=True,
+        device=cfg.device,
+        # The policy is feed-forward: no InitTracker or other policy transforms to add.
+        auto_register_policy_transforms=False,
+    )
+    if cfg.collector.workers == 1:
+        return Collector(env, actor, **common)
+    worlds = cfg.collector.worlds_per_worker
+    factories = [
+        functools.partial(make_env, cfg, worlds, cfg.seed + i * worlds, cfg.collector.normalize_observations, transform_state)
+        for i in range(cfg.collector.workers)
+    ]
+    return MultiSyncCollector(factories, actor, **common)
 
 
 class Trainer:
@@ -74,8 +100,12 @@ class Trainer:
             )
         state = self._load_resume_state() if cfg.resume else None
         torch.manual_seed(cfg.seed)
+        # One worker: the worlds are stepped in this process and a resumed run continues bit-exactly.
+        # Several: each collector process steps its own env and a copy of the policy; this process keeps a
+        # one-world env that only holds the normaliser statistics (worker 0's, fetched for checkpoints).
+        in_process = collector.workers == 1
         self.env = make_env(
-            cfg, collector.workers, collector.worlds_per_worker, cfg.seed, collector.normalize_observations
+            cfg, collector.worlds_per_worker if in_process else 1, cfg.seed, collector.normalize_observations
         )
         self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
@@ -98,7 +128,7 @@ class Trainer:
     def _make_bc_term(self) -> BehaviourCloningTerm:
         """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
         method = self.cfg.method
-        demos = load_demos(method.demos, load_assets(self.cfg.objects))
+        demos = load_demos(method.demos, load_assets(self.cfg.objects), action_mode_name(self.cfg.env))
         for target, source in demos.source_of.items():
             if target != source:
                 log.info("DAPG: no demonstrations of %s, using those of %s", target, source)
@@ -168,15 +198,35 @@ class Trainer:
     # ----- loop ---------------------------------------------------------------------------------------
     def _reseed(self) -> None:
         seed = iteration_seed(self.cfg.seed, self.iteration)
-        self.env.set_seed(seed)
+        if self.in_process:
+            self.env.set_seed(seed)
         torch.manual_seed(seed)
 
     def _on_signal(self, signum, frame) -> None:
         del frame
         self._stop_signal = signum
 
+    @property
+    def in_process(self) -> bool:
+        return self.cfg.collector.workers == 1
+
+    def _make_collector(self, frames: int):
+        return make_collector(self.cfg, self.actor, frames, self.env if self.in_process else None, self._resume_env_state)
+
+    def _fetch_worker_statistics(self, collector) -> None:
+        """Copy worker 0's normaliser statistics into this process's env (what checkpoints and the DAPG
+        term read); each worker keeps its own, fed by the same distribution of worlds."""
+        if self.in_process or not self.cfg.collector.normalize_observations:
+            return
+        try:
+            env_state = collector.state_dict()["worker0"]["env_state_dict"]
+        except Exception as error:  # a worker stopped by the same Ctrl-C: keep the statistics last fetched
+            log.warning("could not fetch the workers' normaliser statistics (%s): keeping the last ones", error)
+            return
+        # A TransformedEnv's state_dict is its transform's (same keys).
+        self.env.transform.load_state_dict(copy.deepcopy(dict(env_state)))
+
     def train(self) -> dict:
-        from torchrl.collectors import Collector
         from tqdm import tqdm
 
         cfg = self.cfg
@@ -186,20 +236,13 @@ class Trainer:
             log.info("run already complete: %d frames of %d", self.frames, total)
             return self.summary([])
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-        collector = Collector(
-            self.env,
-            self.actor,
-            frames_per_batch=cfg.collector.frames_per_batch,
-            total_frames=remaining,
-            reset_at_each_iter=True,
-            device=cfg.device,
-            # The policy is feed-forward: no InitTracker or other policy transforms to add.
-            auto_register_policy_transforms=False,
-        )
-        if self._resume_env_state is not None:
+        collector = self._make_collector(remaining)
+        if self._resume_env_state is not None and self.in_process:
             # Building the collector reset the env, which fed the normaliser one more observation than the
             # interrupted run had seen at this point: put its statistics back.
             self.env.transform.load_state_dict(copy.deepcopy(self._resume_env_state))
+        if self.bc_term is not None:
+            self._fetch_worker_statistics(collector)
         if self.bc_term is not None and self.iteration == 0 and cfg.method.bc_pretrain_steps:
             self._pretrain_bc(cfg.method.bc_pretrain_steps)
         self._reseed()
@@ -212,6 +255,8 @@ class Trainer:
             for batch in collector:
                 collect_seconds = time.perf_counter() - tick
                 update_tick = time.perf_counter()
+                if self.bc_term is not None:
+                    self._fetch_worker_statistics(collector)  # the demonstrations are normalised as the batch is
                 losses = ppo_update(
                     self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm,
                     auxiliary=self.bc_term,
@@ -219,6 +264,8 @@ class Trainer:
                 if self.bc_term is not None:
                     losses["bc_nll"] = self.bc_term.pop_nll()
                     losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)
+                if not self.in_process:
+                    collector.update_policy_weights_()
                 update_seconds = time.perf_counter() - update_tick
                 self.frames += batch.numel()
                 self.iteration += 1
@@ -232,6 +279,7 @@ class Trainer:
                 # which would put one observation too many into the saved normaliser statistics.
                 finished = self.frames >= total or self._stop_signal is not None
                 if finished or self.frames - last_checkpoint >= cfg.checkpoint_interval:
+                    self._fetch_worker_statistics(collector)
                     self.save()
                     last_checkpoint = self.frames
                 if self._stop_signal is not None:

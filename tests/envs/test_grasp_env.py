@@ -29,7 +29,7 @@ def _rollout(env, actions):
 
 def test_specs_of_the_base_env_and_the_noisy_normalised_env(cfg):
     check_env_specs(make_base_env(cfg, 3, seed=0))
-    check_env_specs(make_env(compose_config("experiment=smoke", "noise=heavy"), 1, 2, seed=0, normalize=True))
+    check_env_specs(make_env(compose_config("experiment=smoke", "noise=heavy"), 2, seed=0, normalize=True))
 
 
 def test_same_seed_same_rollout_other_seed_other_rollout(cfg):
@@ -57,7 +57,7 @@ def test_reward_is_the_weighted_sum_of_its_logged_terms(cfg):
 
 
 def test_episode_object_and_yaw_can_be_chosen_for_the_next_reset(cfg):
-    env = make_env(cfg, 1, 2, seed=0, normalize=True)
+    env = make_env(cfg, 2, seed=0, normalize=True)
     env.base_env.select_next_episodes([2, None], [0.5, 1.0])
     td = env.reset()
     assert td["object_index"][0].item() == 2

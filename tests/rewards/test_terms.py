@@ -8,6 +8,7 @@ import pytest
 from dexvip.rewards import (
     AffordanceReward,
     ComReward,
+    LiftReward,
     PoseReward,
     RewardFunction,
     SuccessReward,
@@ -31,7 +32,7 @@ def quantities(**changes) -> StepQuantities:
         hand_table_contact=False, touch=np.zeros(21, bool), touch_fraction=0.0,
         hand_points=RNG.uniform(-0.1, 0.1, (10, 3)), aff_points=RNG.uniform(-0.1, 0.1, (20, 3)),
         hand_aff_dist=np.zeros((10, 20)), object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]),
-        object_com=np.zeros(3), joint_pos=TARGET.copy(), joint_vel=np.zeros(30),
+        object_com=np.zeros(3), object_lift=0.0, joint_pos=TARGET.copy(), joint_vel=np.zeros(30),
     )
     base.update(changes)
     return StepQuantities(**base)
@@ -51,6 +52,19 @@ def test_chamfer_is_zero_for_identical_sets_and_grows_with_offset():
     assert 0 < distances[0] < distances[1] < distances[2]
     # Squared distances, summed both ways: a single pair at offset d gives 2 d^2.
     assert chamfer_distance(np.zeros((1, 3)), np.array([[0.0, 0.0, 0.1]])) == pytest.approx(0.02)
+
+
+def test_lift_reward_pays_the_height_gained_while_grasped_only():
+    lift = LiftReward(height=0.1)
+    held = dict(grasped=True, lifted=True, hand_object_contact=True, object_table_contact=False)
+    assert lift(quantities(**held, object_lift=0.05)) == pytest.approx(0.5)
+    assert lift(quantities(**held, object_lift=0.3)) == 1.0
+    assert lift(quantities(**held, object_lift=-0.01)) == 0.0
+    # Scooped onto fingers that lie on the table: paid for its (small) height too.
+    assert lift(quantities(**dict(held, lifted=False, hand_table_contact=True), object_lift=0.01)) == pytest.approx(0.1)
+    # Knocked up in the air or still on the table: nothing.
+    assert lift(quantities(object_lift=0.05)) == 0.0
+    assert lift(quantities(hand_object_contact=True, object_lift=0.05)) == 0.0
 
 
 def test_affordance_reward_is_minus_chamfer_and_zero_below_the_threshold():

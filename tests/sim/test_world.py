@@ -181,3 +181,33 @@ def test_visual_observables_have_documented_shapes_and_see_the_object():
     # Depth is metric: the table lies between 0.2 and 2 m from the camera.
     assert 0.2 < np.median(observation["depth"]) < 2.0
     assert observation["rgb"].std() > 5
+
+
+def test_relative_actions_move_the_targets_by_steps_from_the_initial_pose():
+    cfg = compose_config("objects=quick", "env.action_mode=relative", "env.relative_action_step=0.05")
+    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    env.reset()
+    task = env.task
+    low, high = env.physics.model.actuator_ctrlrange.T
+    start = task.ctrl_target.copy()
+    # A zero action holds the targets: the hand stays where the episode put it.
+    env.step(np.zeros(30))
+    np.testing.assert_allclose(task.ctrl_target, start)
+    action = np.zeros(30)
+    action[2], action[9] = 1.0, -0.5  # raise the arm (ARTz), open a finger joint
+    env.step(action)
+    expected = np.clip(start + action * 0.05 * (high - low), low, high)
+    np.testing.assert_allclose(task.ctrl_target, expected)
+    np.testing.assert_allclose(env.physics.data.ctrl, expected)
+    # Targets stay inside the actuators' ranges however long an action is held.
+    for _ in range(40):
+        env.step(np.ones(30))
+    np.testing.assert_allclose(task.ctrl_target, high)
+    # action_from_ctrl gives the step towards a target pose, saturated at one step's reach.
+    np.testing.assert_allclose(task.action_from_ctrl(high), np.zeros(30), atol=1e-12)
+    assert (task.action_from_ctrl(low) == -1.0).all()
+
+
+def test_an_unknown_action_mode_fails_at_start_naming_the_field():
+    with pytest.raises(Exception, match="action_mode"):
+        compose_config("env.action_mode=delta")

@@ -87,6 +87,11 @@ def test_objects_without_demos_borrow_the_most_similar_objects(demo_file):
     assert demos.frames["action"].shape[1] == 30
 
 
+def test_demos_of_another_action_mode_are_refused_naming_the_setting(demo_file):
+    with pytest.raises(DemoError, match="absolute actions but env.action_mode=relative"):
+        load_demos(demo_file, [load_object("cup")], action_mode="relative")
+
+
 def test_unknown_method_or_reward_is_one_line(tmp_path):
     for override in ("method=nope", "reward=nope"):
         result = subprocess.run(

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from dexvip.checkpoint import load_checkpoint
 
@@ -60,6 +61,24 @@ def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     uninterrupted, continued = records(whole), records(part)
     assert [r["frames"] for r in continued] == [200, 400, 600]
     assert data_fields(continued[-1]) == data_fields(uninterrupted[-1])
+
+
+@pytest.mark.slow
+def test_two_collector_processes_train_checkpoint_their_statistics_and_resume(tmp_path):
+    from dexvip.evaluate import observation_stats
+
+    workers = ("collector.workers=2", "collector.frames_per_batch=400", "eval.after_training=false")
+    first = train(f"hydra.run.dir={tmp_path}", *workers, "collector.total_frames=800")
+    assert first.returncode == 0, first.stderr[-2000:]
+    rows = records(tmp_path)
+    assert [r["frames"] for r in rows] == [400, 800]
+    # 2 workers x 2 worlds x 100 steps of 50-step episodes: every episode of the batch is counted.
+    assert rows[-1]["episodes"] == 8
+    stats = observation_stats(load_checkpoint(tmp_path / "checkpoints" / "last.pt")["env_transform"])
+    assert stats is not None and all(torch.isfinite(v).all() for v in stats.values())
+    resumed = train(f"hydra.run.dir={tmp_path}", *workers, "collector.total_frames=1200", "resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert [r["frames"] for r in records(tmp_path)] == [400, 800, 1200]
 
 
 @pytest.mark.slow

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import functools
-
 import torch
-from torchrl.envs import Compose, ParallelEnv, RewardScaling, RewardSum, StepCounter, TransformedEnv, VecNormV2
+from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv, VecNormV2
 
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import make_noise_transforms
@@ -43,23 +41,18 @@ def make_base_env(
     return env
 
 
-def make_env(cfg, workers: int, worlds_per_worker: int, seed: int, normalize: bool) -> TransformedEnv:
-    """The training/evaluation env: ``workers`` processes (1: this one) of ``worlds_per_worker`` worlds each,
-    then the noise of ``cfg.noise`` (training and evaluation alike), observation normalisation, episode
-    reward and length. Batch size ``[workers, worlds_per_worker]`` (``[worlds_per_worker]`` in process).
+def make_env(cfg, worlds: int, seed: int, normalize: bool, transform_state: dict | None = None) -> TransformedEnv:
+    """One process's training/evaluation env: ``worlds`` worlds stepped in this process, then the noise of
+    ``cfg.noise`` (training and evaluation alike), observation normalisation, episode reward and length.
+    Several collector processes each build one (``dexvip.train``).
 
     Noise sits before normalisation, in the observations' own units. The normaliser's statistics are in
-    the env's ``state_dict`` (saved with checkpoints, loaded by evaluation).
+    the env's ``transform.state_dict()`` (saved with checkpoints, loaded by evaluation); ``transform_state``
+    starts them from such a state.
     """
-    if workers > 1:
-        base = ParallelEnv(
-            workers,
-            [functools.partial(make_base_env, cfg, worlds_per_worker, seed + i * worlds_per_worker) for i in range(workers)],
-            mp_start_method="spawn",
-        )
-    else:
-        base = make_base_env(cfg, worlds_per_worker, seed)
-    env = TransformedEnv(base, make_env_transforms(cfg, normalize))
+    env = TransformedEnv(make_base_env(cfg, worlds, seed), make_env_transforms(cfg, normalize))
+    if transform_state is not None:
+        env.transform.load_state_dict(transform_state)
     env.set_seed(seed)
     return env
 

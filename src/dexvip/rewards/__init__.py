@@ -9,6 +9,7 @@ import numpy as np
 from dexvip.rewards.terms import (
     AffordanceReward,
     ComReward,
+    LiftReward,
     PoseReward,
     RewardFunction,
     SuccessReward,
@@ -17,13 +18,14 @@ from dexvip.rewards.terms import (
 )
 
 __all__ = [
-    "AffordanceReward", "ComReward", "PoseReward", "RewardFunction", "SuccessReward", "TouchReward",
+    "AffordanceReward", "ComReward", "LiftReward", "PoseReward", "RewardFunction", "SuccessReward", "TouchReward",
     "chamfer_distance", "make_reward_function",
 ]
 
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
-    """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``).
+    """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
+    ``lift``).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -32,6 +34,7 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
         (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap)),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
+        (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height)),
     ]
     if reward_cfg.pose:
         if target_pose is None:

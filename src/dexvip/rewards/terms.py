@@ -90,6 +90,26 @@ class ComReward:
         return -float(np.linalg.norm(q.hand_points - q.object_com, axis=1).mean())
 
 
+@dataclasses.dataclass(frozen=True)
+class LiftReward:
+    """R_lift, a shaping term of ours (not in the paper): while the object is grasped (R_succ's condition),
+    the height its centre of mass has gained since the episode's start as a fraction of ``height`` (m),
+    clipped to [0, 1].
+
+    R_succ pays the same +1 for an object scooped onto fingers that lie on the table as for one held in the
+    air, and a policy finds the scoop first; R_lift grows with the height, so raising the hand pays more
+    at every centimetre.
+    """
+
+    height: float
+    name: str = "lift"
+
+    def __call__(self, q: StepQuantities) -> float:
+        if not q.grasped:
+            return 0.0
+        return min(max(q.object_lift / self.height, 0.0), 1.0)
+
+
 class PoseReward:
     """R_pose: minus the hierarchically weighted mean absolute joint-angle error (rad) between the hand and
     the object's target pose from the priors, applied only while at least ``fraction`` of the touch sensors

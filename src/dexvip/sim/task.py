@@ -31,13 +31,23 @@ for _flag, (_a, _b) in enumerate(((_HAND, _OBJECT), (_OBJECT, _TABLE), (_HAND, _
     _PAIR_FLAGS[_a, _b, _flag] = _PAIR_FLAGS[_b, _a, _flag] = True
 
 
+ACTION_MODES = ("absolute", "relative")
+
+
 class SimulationError(UserError):
     """The world cannot start an episode (e.g. an object intersecting or falling through the table)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class TaskConfig:
-    """Timing (s), episode length (control steps), object placement and observation switches."""
+    """Timing (s), episode length (control steps), object placement, observation switches and the action map.
+
+    ``action_mode``: ``absolute`` (the paper's and DAPG's) maps an action in [-1, 1]^30 linearly onto each
+    actuator's ctrlrange; ``relative`` moves each actuator's target by ``action * relative_action_step *
+    (ctrlrange width)`` per control step, from the initial hand pose, clipped to the ctrlrange. Relative
+    targets make a policy's Gaussian noise a random walk around the current pose instead of a jump across
+    the whole range at every step, and a constant action a steady motion (close the fingers, raise the arm).
+    """
 
     episode_steps: int
     control_timestep: float
@@ -51,6 +61,16 @@ class TaskConfig:
     image_size: int
     affordance_splat_radius: int
     max_initial_penetration: float
+    action_mode: str = "absolute"
+    relative_action_step: float = 0.0
+
+    def __post_init__(self):
+        if self.action_mode not in ACTION_MODES:
+            raise ValueError(f"env.action_mode={self.action_mode!r}: expected one of {ACTION_MODES}")
+        if self.action_mode == "relative" and not 0.0 < self.relative_action_step <= 1.0:
+            raise ValueError(
+                f"env.relative_action_step={self.relative_action_step}: relative actions need a step in (0, 1]"
+            )
 
 
 @dataclasses.dataclass(slots=True)
@@ -71,6 +91,7 @@ class StepQuantities:
     object_pos: np.ndarray  # (3,) object frame origin
     object_quat: np.ndarray  # (4,) w x y z
     object_com: np.ndarray  # (3,)
+    object_lift: float  # height (m) of the centre of mass above where it was at the episode's start
     joint_pos: np.ndarray  # (30,)
     joint_vel: np.ndarray  # (30,)
 
@@ -163,6 +184,11 @@ class GraspTask(composer.Task):
         ctrlrange = np.asarray(actuators.ctrlrange)
         self._ctrl_low, self._ctrl_high = ctrlrange[:, 0], ctrlrange[:, 1]
         self._ctrl_half_span = 0.5 * (self._ctrl_high - self._ctrl_low)
+        self._relative_step = (
+            self._config.relative_action_step * (self._ctrl_high - self._ctrl_low)
+            if self._config.action_mode == "relative"
+            else None
+        )
         self._actuator_ids = np.asarray(actuators.element_id)
         joint_range = np.asarray(physics.bind(self._hand.joints).range)
         if self._config.initial_hand_pose is None:
@@ -175,6 +201,8 @@ class GraspTask(composer.Task):
         self._geom_category[self._objects.geom_ids(physics)] = _OBJECT
         self._cache_active_object()
         self._episode_yaw = 0.0
+        self._start_com_height = float(physics.data.xipos[self._object_body_id, 2])
+        self._ctrl_target = np.clip(self._initial_pose, self._ctrl_low, self._ctrl_high)
         self._update_quantities(physics)
 
     def action_spec(self, physics):
@@ -198,12 +226,14 @@ class GraspTask(composer.Task):
         self._cache_active_object()
         physics.data.qpos[self._qpos_adr] = self._initial_pose
         physics.data.qvel[self._qvel_adr] = 0.0
-        physics.data.ctrl[self._actuator_ids] = self._initial_pose
+        self._ctrl_target = np.clip(self._initial_pose, self._ctrl_low, self._ctrl_high)
+        physics.data.ctrl[self._actuator_ids] = self._ctrl_target
         x, y = self._config.object_position
         quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
         self._objects.set_pose(physics, np.array([x, y, self._config.drop_height]), quat)
         self._episode_yaw = float(yaw)
         physics.forward()
+        self._start_com_height = float(physics.data.xipos[self._object_body_id, 2])
         self._check_initial_state(physics)
         self._update_quantities(physics)
 
@@ -224,7 +254,13 @@ class GraspTask(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        physics.data.ptr.ctrl[self._actuator_ids] = self.ctrl_from_action(action)
+        if self._relative_step is None:
+            self._ctrl_target = self.ctrl_from_action(action)
+        else:
+            self._ctrl_target = np.clip(
+                self._ctrl_target + np.clip(action, -1.0, 1.0) * self._relative_step, self._ctrl_low, self._ctrl_high
+            )
+        physics.data.ptr.ctrl[self._actuator_ids] = self._ctrl_target
 
     def after_step(self, physics, random_state):
         del random_state
@@ -255,12 +291,20 @@ class GraspTask(composer.Task):
         """Yaw (rad) about world z of the current episode's object."""
         return self._episode_yaw
 
+    @property
+    def ctrl_target(self) -> np.ndarray:
+        """The actuator targets (rad or m) in force this step."""
+        return self._ctrl_target
+
     def ctrl_from_action(self, action: np.ndarray) -> np.ndarray:
-        """Actuator targets (rad or m) for an action in [-1, 1]^30."""
+        """Actuator targets (rad or m) for an action in [-1, 1]^30 under ``action_mode=absolute``."""
         return self._ctrl_low + (np.clip(action, -1.0, 1.0) + 1.0) * self._ctrl_half_span
 
     def action_from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
-        """The action in [-1, 1]^30 that sets actuator targets ``ctrl`` (rad or m)."""
+        """The action in [-1, 1]^30 that moves the actuator targets to ``ctrl`` (rad or m) at the next step:
+        exactly under ``absolute``; under ``relative``, as far towards it as one step goes."""
+        if self._relative_step is not None:
+            return np.clip((ctrl - self._ctrl_target) / self._relative_step, -1.0, 1.0)
         return np.clip(2.0 * (ctrl - self._ctrl_low) / (self._ctrl_high - self._ctrl_low) - 1.0, -1.0, 1.0)
 
     def _cache_active_object(self) -> None:
@@ -298,6 +342,7 @@ class GraspTask(composer.Task):
             object_pos=xpos,
             object_quat=data.xquat[body].copy(),
             object_com=data.xipos[body].copy(),
+            object_lift=float(data.xipos[body, 2]) - self._start_com_height,
             joint_pos=data.qpos[self._qpos_adr],
             joint_vel=data.qvel[self._qvel_adr],
         )

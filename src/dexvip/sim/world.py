@@ -46,6 +46,11 @@ def load_assets(objects_cfg, extra_scale: float = 1.0) -> tuple:
     )
 
 
+def action_mode_name(env_cfg) -> str:
+    """``env.action_mode`` as a string: an enum member under the structured schema, a string in a bare node."""
+    return getattr(env_cfg.action_mode, "value", env_cfg.action_mode)
+
+
 def task_config(env_cfg, obs_cfg) -> TaskConfig:
     return TaskConfig(
         episode_steps=env_cfg.episode_steps,
@@ -60,6 +65,8 @@ def task_config(env_cfg, obs_cfg) -> TaskConfig:
         image_size=obs_cfg.image_size,
         affordance_splat_radius=env_cfg.affordance_splat_radius,
         max_initial_penetration=env_cfg.max_initial_penetration,
+        action_mode=action_mode_name(env_cfg),
+        relative_action_step=env_cfg.relative_action_step,
     )
 
 
