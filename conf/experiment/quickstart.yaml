@@ -2,23 +2,35 @@
 # The README's main job: CPU, a few objects, state observations, about 30 minutes on 2 cores,
 # then a short evaluation and a summary.
 #
-# What makes it learn on a CPU budget (none of it simplifies the task): 20 worlds stepped in one process
-# (TorchRL's per-step cost shared by 20 worlds), observation normalisation, a learned action std that
-# starts at 0.5 (the paper's fixed unit variance saturates half of the [-1, 1] action range with noise)
-# and a tanh-bounded mean (outside the box the env clips and the mean drifts unchecked),
-# a larger learning rate than the paper's 150M-frame 5e-5, and rewards scaled for the critic (episode
-# returns of hundreds otherwise dominate the encoder it shares with the actor).
+# What makes it learn on a CPU budget (none of it simplifies the task: the open hand starts 19 cm above
+# and behind the object, which stands on the table at a random yaw and weighs the paper's 1 kg):
+# - objects: the three the scripted oracle lifts at every yaw (conf/objects/quick.yaml);
+# - relative actions: each action moves the actuator targets by a small step, so the policy's Gaussian
+#   noise is a random walk around the current pose instead of a jump across each joint's range, and
+#   "close the fingers" or "raise the arm" is a constant action;
+# - shaping: R_lift pays for every centimetre the grasped object rises, R_table penalises the hand
+#   pressing on the table (a local optimum of R_aff and R_touch), and the touch gate of R_touch and
+#   R_pose is 10% of the sensors instead of the paper's 30% (which a policy that has not yet learned
+#   to wrap the object never reaches, so the hand-pose prior would never act);
+# - two collector processes of 10 worlds each (one per core; the update runs in this process);
+# - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
+#   saturates half of the [-1, 1] action range with noise), a tanh-bounded mean, a larger learning rate
+#   than the paper's 150M-frame 5e-5, and rewards scaled for the critic.
 defaults:
   - override /objects: quick
   - override /obs: state
 
+env:
+  action_mode: relative
+reward:
+  lift: 20.0
+  table: 1.0
+  touch_fraction_threshold: 0.1
 collector:
-  total_frames: 1500000
+  total_frames: 1800000
   frames_per_batch: 4000
-  # One process stepping 20 worlds: on 2 cores TorchRL's ParallelEnv spin-waits on its workers and 2 worker
-  # processes measured slower than 1 (bench/train_speed.py).
-  workers: 1
-  worlds_per_worker: 20
+  workers: 2
+  worlds_per_worker: 10
 agent:
   model:
     learned_std: true
@@ -27,5 +39,5 @@ agent:
   ppo:
     lr: 1.0e-4
     minibatches: 4
-    reward_scale: 0.05
+    reward_scale: 0.02
 checkpoint_interval: 200000

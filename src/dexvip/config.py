@@ -102,6 +102,7 @@ class RewardConfig:
     com: float = 0.0
     lift: float = 0.0
     lift_height: float = 0.1
+    table: float = 0.0
     aff_threshold: float = 0.0
     aff_distance_cap: Optional[float] = None
     touch_fraction_threshold: float = 0.3
@@ -128,6 +129,8 @@ class ModelConfig:
     cnn_strides: list[int] = MISSING
     visual_embedding: int = MISSING
     motor_hidden: list[int] = MISSING
+    # Observation keys f_M reads; the paper's four unless a preset adds ``ctrl_target``.
+    motor_inputs: list[str] = field(default_factory=lambda: ["joint_pos", "joint_vel", "hand_aff_dist", "touch"])
     head_hidden: list[int] = field(default_factory=list)
     learned_std: bool = MISSING
     init_std: float = MISSING

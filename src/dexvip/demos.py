@@ -11,6 +11,7 @@ their raw units (the env's keys, see ``dexvip.envs.grasp_env``):
     joint_vel      (N, T, 30)    float32
     touch          (N, T, 21)    float32, 0/1
     hand_aff_dist  (N, T, 200)   float32, m
+    ctrl_target    (N, T, 30)    float32, rad / m, the actuator targets (optional)
     action         (N, T, 30)    float32, in [-1, 1]
     action_mode    ()            str, optional: the ``env.action_mode`` the actions are for ("absolute" if absent)
 
@@ -43,7 +44,9 @@ from dexvip.errors import UserError
 
 DEMO_VERSION = 1
 OBSERVATION_KEYS = ("joint_pos", "joint_vel", "touch", "hand_aff_dist")
-WIDTHS = {"joint_pos": 30, "joint_vel": 30, "touch": 21, "hand_aff_dist": 200, "action": 30}
+# Recorded by ``record`` but optional in a file (a policy that reads it needs it in its demonstrations).
+OPTIONAL_KEYS = ("ctrl_target",)
+WIDTHS = {"joint_pos": 30, "joint_vel": 30, "touch": 21, "hand_aff_dist": 200, "ctrl_target": 30, "action": 30}
 
 
 class DemoError(UserError):
@@ -96,6 +99,8 @@ def read_demo_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
         raise DemoError(f"demonstrations {path}: missing arrays {missing}")
     n, t = arrays["action"].shape[:2] if arrays["action"].ndim == 3 else (None, None)
     for key, width in WIDTHS.items():
+        if key in OPTIONAL_KEYS and key not in arrays:
+            continue
         shape = arrays[key].shape
         if n is None or shape != (n, t, width):
             raise DemoError(f"demonstrations {path}: '{key}' has shape {shape}, expected (N, T, {width})")
@@ -121,7 +126,11 @@ def load_demos(path: str | os.PathLike, assets: Sequence, action_mode: str = "ab
     source_of = {a.name: (a.name if a.name in available else most_similar(a, available)) for a in assets}
     chosen = np.isin(names, list(set(source_of.values())))
     frames = TensorDict(
-        {key: torch.from_numpy(arrays[key][chosen].reshape(-1, WIDTHS[key]).astype(np.float32)) for key in WIDTHS},
+        {
+            key: torch.from_numpy(arrays[key][chosen].reshape(-1, WIDTHS[key]).astype(np.float32))
+            for key in WIDTHS
+            if key in arrays
+        },
         batch_size=[int(chosen.sum()) * arrays["action"].shape[1]],
     )
     return Demos(frames=frames, source_of=source_of)
@@ -158,7 +167,7 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
             episode = {key: [] for key in WIDTHS}
             while not timestep.last():
                 action = oracle(world.physics)
-                for key in OBSERVATION_KEYS:
+                for key in (*OBSERVATION_KEYS, *OPTIONAL_KEYS):
                     episode[key].append(np.asarray(timestep.observation[key], np.float32).reshape(-1))
                 episode["action"].append(action.astype(np.float32))
                 timestep = world.step(action)

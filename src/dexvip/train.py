@@ -32,12 +32,12 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import VecNormV2
 
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
-from dexvip.agents.models import make_actor_critic
+from dexvip.agents.models import make_actor_critic, motor_inputs
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
 from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from dexvip.cli import run_hydra
 from dexvip.config import register_configs
-from dexvip.demos import load_demos, normalized
+from dexvip.demos import DemoError, load_demos, normalized
 from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
@@ -129,6 +129,9 @@ class Trainer:
         """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
         method = self.cfg.method
         demos = load_demos(method.demos, load_assets(self.cfg.objects), action_mode_name(self.cfg.env))
+        missing = [key for key in motor_inputs(self.cfg.agent.model) if key not in demos.frames.keys()]
+        if missing:
+            raise DemoError(f"demonstrations {method.demos} lack {missing}, which agent.model.motor_inputs reads")
         for target, source in demos.source_of.items():
             if target != source:
                 log.info("DAPG: no demonstrations of %s, using those of %s", target, source)

@@ -63,6 +63,22 @@ def test_state_obs_drops_visual_encoder():
     assert mean_head.in_features == 512
 
 
+def test_motor_inputs_can_add_the_actuator_targets():
+    actor, critic = make_actor_critic(
+        paper_model_cfg(motor_inputs=["joint_pos", "joint_vel", "hand_aff_dist", "touch", "ctrl_target"]), "state"
+    )
+    assert "ctrl_target" in actor.in_keys and "ctrl_target" in critic.in_keys
+    first = find(actor, MotorEncoder)[0].mlp[0]
+    assert first.in_features == 30 + 30 + 200 + 21 + 30
+    obs = random_obs((3,), "state")
+    out = actor(obs.clone())
+    # The targets change the action: they are read.
+    obs["ctrl_target"] += 5.0
+    assert not torch.allclose(actor(obs)["loc"], out["loc"])
+    with pytest.raises(ModelConfigError, match="motor_inputs"):
+        make_actor_critic(paper_model_cfg(motor_inputs=["joint_pos", "qpos"]), "state")
+
+
 def test_head_hidden_layers_per_head():
     actor, critic = make_actor_critic(paper_model_cfg(head_hidden=[64]), "state")
     encoder_layers = {id(m) for m in find(actor, MotorEncoder)[0].modules()}

@@ -186,13 +186,14 @@ def test_video_of_an_episode_has_a_frame_every_few_steps(trained, tmp_path):
 
 
 def test_scripted_oracle_succeeds_on_an_object_it_lifts():
-    oracle = pytest.importorskip("dexvip.sim.oracle", reason="dexvip.sim.oracle (the lead's scripted oracle) is not written yet")
+    from dexvip.sim import oracle
+    from dexvip.sim.objects import object_set
+
     cfg = compose_config("experiment=smoke", "method=graff", "objects=quick", "env.episode_steps=200",
                          "collector.normalize_observations=false")
     # The paper's protocol: grasped at each of the last 50 of 200 steps (the oracle lifts from 0.57 of the episode).
     protocol = Protocol(200, 50, 1.0, 10, 0.03, 45.0)
-    names = ("apple", "cup", "mug")
-    specs = episode_schedule(names, 1)
+    specs = episode_schedule(object_set("quick"), 1)
     policy = WorldPolicy(lambda task: oracle.OraclePolicy(task, oracle.OracleParams()))
     evaluation = evaluate_episodes(WorldSettings(OmegaConf.to_container(cfg, resolve=True), None), policy, specs,
                                    protocol, PostureJudge(None, {}), worlds=len(specs))

@@ -16,7 +16,7 @@ from dexvip.rewards import (
     chamfer_distance,
     make_reward_function,
 )
-from dexvip.rewards.terms import JOINT_LEVELS
+from dexvip.rewards.terms import JOINT_LEVELS, TablePenalty
 from dexvip.sim import adroit_model
 from dexvip.sim.task import StepQuantities
 from tests.conftest import compose_config
@@ -65,6 +65,11 @@ def test_lift_reward_pays_the_height_gained_while_grasped_only():
     # Knocked up in the air or still on the table: nothing.
     assert lift(quantities(object_lift=0.05)) == 0.0
     assert lift(quantities(hand_object_contact=True, object_lift=0.05)) == 0.0
+
+
+def test_table_penalty_is_minus_one_while_the_hand_touches_the_table():
+    assert TablePenalty()(quantities(hand_table_contact=True)) == -1.0
+    assert TablePenalty()(quantities(hand_table_contact=False)) == 0.0
 
 
 def test_affordance_reward_is_minus_chamfer_and_zero_below_the_threshold():

@@ -199,6 +199,7 @@ def test_relative_actions_move_the_targets_by_steps_from_the_initial_pose():
     expected = np.clip(start + action * 0.05 * (high - low), low, high)
     np.testing.assert_allclose(task.ctrl_target, expected)
     np.testing.assert_allclose(env.physics.data.ctrl, expected)
+    np.testing.assert_allclose(env.step(np.zeros(30)).observation["ctrl_target"], expected)
     # Targets stay inside the actuators' ranges however long an action is held.
     for _ in range(40):
         env.step(np.ones(30))

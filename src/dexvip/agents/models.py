@@ -42,8 +42,12 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from dexvip.errors import UserError
 
 OBS_TYPES = ("state", "visual")
-# Observation layout of the env (see the design notes): key -> size of its last dimension.
-MOTOR_INPUTS = {"joint_pos": 30, "joint_vel": 30, "hand_aff_dist": 200, "touch": 21}
+# Motor observations of the env: key -> size of its last dimension. ``ctrl_target`` (the actuator targets,
+# rad or m) is not one of the paper's inputs; under relative actions it is state the policy cannot see
+# otherwise (how far a finger's target has been pushed past the object it touches).
+MOTOR_WIDTHS = {"joint_pos": 30, "joint_vel": 30, "hand_aff_dist": 200, "touch": 21, "ctrl_target": 30}
+# f_M's inputs in the paper (the default of ``model.motor_inputs``).
+PAPER_MOTOR_INPUTS = ("joint_pos", "joint_vel", "hand_aff_dist", "touch")
 # Image keys -> channels, stacked in this order.
 VISUAL_INPUTS = {"rgb": 3, "depth": 1, "aff_map": 1}
 
@@ -104,15 +108,25 @@ class VisualEncoder(nn.Module):
         return self.bottleneck(features).reshape(*batch_shape, -1)
 
 
-class MotorEncoder(nn.Module):
-    """f_M: MLP with ReLU after every layer over concat(joint_pos, joint_vel, hand_aff_dist, touch)."""
+def motor_inputs(model_cfg: Any) -> list[str]:
+    """The observation keys f_M reads (``model.motor_inputs``, the paper's four when the field is absent)."""
+    keys = list(getattr(model_cfg, "motor_inputs", None) or PAPER_MOTOR_INPUTS)
+    unknown = [k for k in keys if k not in MOTOR_WIDTHS]
+    if unknown:
+        raise ModelConfigError(f"agent.model.motor_inputs: unknown keys {unknown}; known: {list(MOTOR_WIDTHS)}")
+    return keys
 
-    def __init__(self, hidden: list[int]):
+
+class MotorEncoder(nn.Module):
+    """f_M: MLP with ReLU after every layer over the concatenated motor inputs (the paper's: joint_pos,
+    joint_vel, hand_aff_dist, touch)."""
+
+    def __init__(self, hidden: list[int], inputs: tuple[str, ...] = PAPER_MOTOR_INPUTS):
         super().__init__()
         if not hidden:
             raise ModelConfigError("model.motor_hidden must list at least one layer size")
         layers: list[nn.Module] = []
-        in_features = sum(MOTOR_INPUTS.values())
+        in_features = sum(MOTOR_WIDTHS[k] for k in inputs)
         for out_features in hidden:
             layers += [nn.Linear(in_features, out_features), nn.ReLU()]
             in_features = out_features
@@ -132,15 +146,16 @@ class Concat(nn.Module):
 def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictSequential, int]:
     """The shared encoder, writing ``"embedding"``, and the embedding size.
 
-    ``model_cfg`` fields: ``motor_hidden``; for ``obs="visual"`` also ``cnn_channels``, ``cnn_kernels``,
+    ``model_cfg`` fields: ``motor_hidden``, ``motor_inputs`` (optional); for ``obs="visual"`` also ``cnn_channels``, ``cnn_kernels``,
     ``cnn_strides`` and ``visual_embedding`` (the f_V bottleneck size).
     """
     if obs not in OBS_TYPES:
         raise ModelConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
-    motor = MotorEncoder(list(model_cfg.motor_hidden))
+    inputs = motor_inputs(model_cfg)
+    motor = MotorEncoder(list(model_cfg.motor_hidden), tuple(inputs))
     motor_dim = model_cfg.motor_hidden[-1]
     if obs == "state":
-        encoder = TensorDictSequential(TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["embedding"]))
+        encoder = TensorDictSequential(TensorDictModule(motor, in_keys=inputs, out_keys=["embedding"]))
         return encoder, motor_dim
     visual = VisualEncoder(
         list(model_cfg.cnn_channels),
@@ -151,7 +166,7 @@ def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictS
     )
     encoder = TensorDictSequential(
         TensorDictModule(visual, in_keys=list(VISUAL_INPUTS), out_keys=["visual_embedding"]),
-        TensorDictModule(motor, in_keys=list(MOTOR_INPUTS), out_keys=["motor_embedding"]),
+        TensorDictModule(motor, in_keys=inputs, out_keys=["motor_embedding"]),
         TensorDictModule(Concat(), in_keys=["visual_embedding", "motor_embedding"], out_keys=["embedding"]),
     )
     return encoder, model_cfg.visual_embedding + motor_dim

@@ -24,7 +24,7 @@ from torchrl.envs import EnvBase
 
 from dexvip.rewards import RewardFunction
 
-STATE_KEYS = ("joint_pos", "joint_vel", "touch", "hand_points", "aff_points", "hand_aff_dist")
+STATE_KEYS = ("joint_pos", "joint_vel", "touch", "hand_points", "aff_points", "hand_aff_dist", "ctrl_target")
 VISUAL_KEYS = ("rgb", "depth", "aff_map")
 FLAG_KEYS = ("grasped", "lifted", "diverged")
 
@@ -56,6 +56,7 @@ class GraspEnv(EnvBase):
             "hand_points": Unbounded((n, 10, 3), dtype=torch.float32),
             "aff_points": Unbounded((n, 20, 3), dtype=torch.float32),
             "hand_aff_dist": Unbounded((n, 200), dtype=torch.float32),
+            "ctrl_target": Unbounded((n, 30), dtype=torch.float32),
             "touch_fraction": Bounded(0.0, 1.0, (n, 1), dtype=torch.float32),
             "object_index": Categorical(self._n_objects, shape=(n, 1), dtype=torch.int64),
             "episode_yaw_rad": Unbounded((n, 1), dtype=torch.float32),

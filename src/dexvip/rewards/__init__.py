@@ -13,19 +13,20 @@ from dexvip.rewards.terms import (
     PoseReward,
     RewardFunction,
     SuccessReward,
+    TablePenalty,
     TouchReward,
     chamfer_distance,
 )
 
 __all__ = [
-    "AffordanceReward", "ComReward", "LiftReward", "PoseReward", "RewardFunction", "SuccessReward", "TouchReward",
+    "AffordanceReward", "ComReward", "LiftReward", "PoseReward", "RewardFunction", "SuccessReward", "TablePenalty", "TouchReward",
     "chamfer_distance", "make_reward_function",
 ]
 
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``).
+    ``lift``, ``table``).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -35,6 +36,7 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height)),
+        (reward_cfg.table, TablePenalty()),
     ]
     if reward_cfg.pose:
         if target_pose is None:

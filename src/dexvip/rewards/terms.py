@@ -110,6 +110,20 @@ class LiftReward:
         return min(max(q.object_lift / self.height, 0.0), 1.0)
 
 
+@dataclasses.dataclass(frozen=True)
+class TablePenalty:
+    """R_table, a shaping term of ours (not in the paper): -1 while the hand touches the table.
+
+    Pressing the hand onto the table beside the object is a local optimum of R_aff and R_touch (low hand,
+    fingers on the object) from which no lift follows; a lift needs the hand off the table.
+    """
+
+    name: str = "table"
+
+    def __call__(self, q: StepQuantities) -> float:
+        return -1.0 if q.hand_table_contact else 0.0
+
+
 class PoseReward:
     """R_pose: minus the hierarchically weighted mean absolute joint-angle error (rad) between the hand and
     the object's target pose from the priors, applied only while at least ``fraction`` of the touch sensors

@@ -159,6 +159,7 @@ class GraspTask(composer.Task):
             "hand_points": observable.Generic(quantity("hand_points")),
             "aff_points": observable.Generic(quantity("aff_points")),
             "hand_aff_dist": observable.Generic(lambda physics: self._quantities.hand_aff_dist.ravel()),
+            "ctrl_target": observable.Generic(lambda physics: self._ctrl_target),
         }
         if self._vision is not None:
             obs["rgb"] = observable.Generic(lambda physics: self._vision.rgb)

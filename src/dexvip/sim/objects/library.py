@@ -497,7 +497,9 @@ OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "all": LIBRARY,
     "contactdb": CONTACTDB_OBJECTS,
     "others": OTHER_OBJECTS,
-    "quick": ("apple", "cup", "mug"),  # a round body, a tapered cylinder, a handle: easy and quick to train
+    # The three objects the scripted oracle lifts at every yaw (README): graspable in this world with the
+    # paper's 1 kg mass, so a short run can succeed on them.
+    "quick": ("cup", "door_knob", "light_bulb"),
     "smoke": ("mug",),
 }
 
