@@ -5,6 +5,9 @@ model:
   cnn_strides: [4, 2, 1]
   visual_embedding: 512
   motor_hidden: [512, 512]
+  # f_M's inputs (the paper's); also available: ctrl_target (actuator targets), aff_points (tracked
+  # affordance points, world frame).
+  motor_inputs: [joint_pos, joint_vel, hand_aff_dist, touch]
   head_hidden: []
   # The paper's policy: a unit-variance Gaussian with a learned mean.
   learned_std: false

@@ -6,3 +6,5 @@ frames_per_batch: 4000
 workers: 2
 worlds_per_worker: 10
 normalize_observations: true
+# Torch threads of the PPO update (the collector processes wait for it: with 2 workers, 2 threads use both cores).
+update_threads: 1

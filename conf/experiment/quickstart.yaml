@@ -12,7 +12,8 @@
 #   pressing on the table (a local optimum of R_aff and R_touch), and the touch gate of R_touch and
 #   R_pose is 10% of the sensors instead of the paper's 30% (which a policy that has not yet learned
 #   to wrap the object never reaches, so the hand-pose prior would never act);
-# - two collector processes of 10 worlds each (one per core; the update runs in this process);
+# - two collector processes of 10 worlds each (one per core), and a PPO update on two threads while they wait;
+# - two observations beyond the paper's: the actuator targets and the tracked affordance points;
 # - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
 #   saturates half of the [-1, 1] action range with noise), a tanh-bounded mean, a larger learning rate
 #   than the paper's 150M-frame 5e-5, and rewards scaled for the critic.
@@ -31,8 +32,12 @@ collector:
   frames_per_batch: 4000
   workers: 2
   worlds_per_worker: 10
+  update_threads: 2
 agent:
   model:
+    # + the actuator targets (hidden state under relative actions) and the tracked affordance points (how
+    # high the object is: what R_lift pays for).
+    motor_inputs: [joint_pos, joint_vel, hand_aff_dist, touch, ctrl_target, aff_points]
     learned_std: true
     init_std: 0.5
     bounded_mean: true

@@ -170,6 +170,8 @@ class CollectorConfig:
     workers: int = MISSING
     worlds_per_worker: int = MISSING
     normalize_observations: bool = True
+    # Torch threads of the PPO update in the training process (collector processes wait meanwhile).
+    update_threads: int = 1
 
 
 @dataclasses.dataclass

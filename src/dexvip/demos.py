@@ -12,6 +12,7 @@ their raw units (the env's keys, see ``dexvip.envs.grasp_env``):
     touch          (N, T, 21)    float32, 0/1
     hand_aff_dist  (N, T, 200)   float32, m
     ctrl_target    (N, T, 30)    float32, rad / m, the actuator targets (optional)
+    aff_points     (N, T, 60)    float32, m, world frame, the 20 affordance points flattened (optional)
     action         (N, T, 30)    float32, in [-1, 1]
     action_mode    ()            str, optional: the ``env.action_mode`` the actions are for ("absolute" if absent)
 
@@ -45,8 +46,12 @@ from dexvip.errors import UserError
 DEMO_VERSION = 1
 OBSERVATION_KEYS = ("joint_pos", "joint_vel", "touch", "hand_aff_dist")
 # Recorded by ``record`` but optional in a file (a policy that reads it needs it in its demonstrations).
-OPTIONAL_KEYS = ("ctrl_target",)
-WIDTHS = {"joint_pos": 30, "joint_vel": 30, "touch": 21, "hand_aff_dist": 200, "ctrl_target": 30, "action": 30}
+OPTIONAL_KEYS = ("ctrl_target", "aff_points")
+# Frames keep the env's shape of these keys (the files hold them flattened).
+FRAME_SHAPES = {"aff_points": (20, 3)}
+WIDTHS = {
+    "joint_pos": 30, "joint_vel": 30, "touch": 21, "hand_aff_dist": 200, "ctrl_target": 30, "aff_points": 60, "action": 30,
+}
 
 
 class DemoError(UserError):
@@ -127,7 +132,7 @@ def load_demos(path: str | os.PathLike, assets: Sequence, action_mode: str = "ab
     chosen = np.isin(names, list(set(source_of.values())))
     frames = TensorDict(
         {
-            key: torch.from_numpy(arrays[key][chosen].reshape(-1, WIDTHS[key]).astype(np.float32))
+            key: torch.from_numpy(arrays[key][chosen].reshape(-1, *FRAME_SHAPES.get(key, (WIDTHS[key],))).astype(np.float32))
             for key in WIDTHS
             if key in arrays
         },
@@ -142,7 +147,8 @@ def normalized(frames: TensorDict, vecnorm) -> TensorDict:
     loc, scale = vecnorm.loc, vecnorm.scale
     for key in loc.keys():
         if key in out.keys():
-            out[key] = (out[key] - loc[key].reshape(-1)) / scale[key].reshape(-1)
+            shape = out[key].shape[1:]
+            out[key] = (out[key] - loc[key].reshape(shape)) / scale[key].reshape(shape)
     return out
 
 

@@ -260,6 +260,7 @@ class Trainer:
                 update_tick = time.perf_counter()
                 if self.bc_term is not None:
                     self._fetch_worker_statistics(collector)  # the demonstrations are normalised as the batch is
+                torch.set_num_threads(cfg.collector.update_threads)
                 losses = ppo_update(
                     self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm,
                     auxiliary=self.bc_term,
@@ -269,6 +270,7 @@ class Trainer:
                     losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)
                 if not self.in_process:
                     collector.update_policy_weights_()
+                torch.set_num_threads(1)  # the in-process env and the policy's forward pass: one thread each
                 update_seconds = time.perf_counter() - update_tick
                 self.frames += batch.numel()
                 self.iteration += 1

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import torch
 from tensordict import TensorDict
 
-from dexvip.agents.models import MOTOR_WIDTHS
+from dexvip.agents.models import MOTOR_SHAPES
 
 IMAGE = 64
 
@@ -37,8 +37,8 @@ def paper_ppo_cfg(**overrides) -> SimpleNamespace:
 
 def random_obs(batch_size, obs: str) -> TensorDict:
     b = tuple(batch_size)
-    data = {key: torch.randn(*b, size) for key, size in MOTOR_WIDTHS.items()}
-    data["touch"] = (torch.rand(*b, MOTOR_WIDTHS["touch"]) < 0.3).float()
+    data = {key: torch.randn(*b, *shape) for key, shape in MOTOR_SHAPES.items()}
+    data["touch"] = (torch.rand(*b, *MOTOR_SHAPES["touch"]) < 0.3).float()
     if obs == "visual":
         data["rgb"] = torch.randint(0, 256, (*b, 3, IMAGE, IMAGE), dtype=torch.uint8)
         data["depth"] = torch.rand(*b, 1, IMAGE, IMAGE)

@@ -63,13 +63,14 @@ def test_state_obs_drops_visual_encoder():
     assert mean_head.in_features == 512
 
 
-def test_motor_inputs_can_add_the_actuator_targets():
+def test_motor_inputs_can_add_the_actuator_targets_and_affordance_points():
     actor, critic = make_actor_critic(
-        paper_model_cfg(motor_inputs=["joint_pos", "joint_vel", "hand_aff_dist", "touch", "ctrl_target"]), "state"
+        paper_model_cfg(motor_inputs=["joint_pos", "joint_vel", "hand_aff_dist", "touch", "ctrl_target", "aff_points"]),
+        "state",
     )
-    assert "ctrl_target" in actor.in_keys and "ctrl_target" in critic.in_keys
+    assert {"ctrl_target", "aff_points"} <= set(actor.in_keys) & set(critic.in_keys)
     first = find(actor, MotorEncoder)[0].mlp[0]
-    assert first.in_features == 30 + 30 + 200 + 21 + 30
+    assert first.in_features == 30 + 30 + 200 + 21 + 30 + 60
     obs = random_obs((3,), "state")
     out = actor(obs.clone())
     # The targets change the action: they are read.

@@ -42,10 +42,16 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
 from dexvip.errors import UserError
 
 OBS_TYPES = ("state", "visual")
-# Motor observations of the env: key -> size of its last dimension. ``ctrl_target`` (the actuator targets,
-# rad or m) is not one of the paper's inputs; under relative actions it is state the policy cannot see
-# otherwise (how far a finger's target has been pushed past the object it touches).
-MOTOR_WIDTHS = {"joint_pos": 30, "joint_vel": 30, "hand_aff_dist": 200, "touch": 21, "ctrl_target": 30}
+# Motor observations of the env: key -> shape of one world's entry (flattened into f_M's input). Two are
+# not among the paper's inputs: ``ctrl_target`` (the actuator targets, rad or m), which under relative
+# actions is state the policy cannot see otherwise (how far a finger's target has been pushed past the
+# object it touches), and ``aff_points`` (the tracked affordance points, world frame, m, noised like the
+# distances), which tell how high the object is.
+MOTOR_SHAPES = {
+    "joint_pos": (30,), "joint_vel": (30,), "hand_aff_dist": (200,), "touch": (21,), "ctrl_target": (30,),
+    "aff_points": (20, 3),
+}
+MOTOR_WIDTHS = {key: math.prod(shape) for key, shape in MOTOR_SHAPES.items()}
 # f_M's inputs in the paper (the default of ``model.motor_inputs``).
 PAPER_MOTOR_INPUTS = ("joint_pos", "joint_vel", "hand_aff_dist", "touch")
 # Image keys -> channels, stacked in this order.
@@ -127,13 +133,15 @@ class MotorEncoder(nn.Module):
             raise ModelConfigError("model.motor_hidden must list at least one layer size")
         layers: list[nn.Module] = []
         in_features = sum(MOTOR_WIDTHS[k] for k in inputs)
+        self._feature_dims = tuple(len(MOTOR_SHAPES[k]) for k in inputs)
         for out_features in hidden:
             layers += [nn.Linear(in_features, out_features), nn.ReLU()]
             in_features = out_features
         self.mlp = nn.Sequential(*layers)
 
     def forward(self, *motor_inputs: torch.Tensor) -> torch.Tensor:
-        return self.mlp(torch.cat(motor_inputs, dim=-1))
+        flat = [x.flatten(-dims) if dims > 1 else x for x, dims in zip(motor_inputs, self._feature_dims)]
+        return self.mlp(torch.cat(flat, dim=-1))
 
 
 class Concat(nn.Module):

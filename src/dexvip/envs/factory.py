@@ -12,7 +12,7 @@ from dexvip.sim.world import load_assets, make_world
 
 # Observations whose running mean and std the agent sees instead of raw values (m, rad, rad/s). Touch is
 # already 0/1 and images are scaled in the model.
-NORMALIZED_KEYS = ("joint_pos", "joint_vel", "hand_aff_dist", "ctrl_target")
+NORMALIZED_KEYS = ("joint_pos", "joint_vel", "hand_aff_dist", "ctrl_target", "aff_points")
 
 
 def make_reward(cfg, object_names) -> RewardFunction:
