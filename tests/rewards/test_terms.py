@@ -129,7 +129,7 @@ def test_reward_function_weights_and_reports_terms():
 def test_every_reward_option_builds_its_terms(name):
     cfg = compose_config(f"reward={name}")
     function = make_reward_function(cfg.reward, lambda object_name: TARGET)
-    expected = {k for k in ("succ", "aff", "touch", "com", "pose") if getattr(cfg.reward, k)}
+    expected = {k for k in ("succ", "aff", "touch", "com", "pose", "lift", "table") if getattr(cfg.reward, k)}
     assert set(function.term_names) == expected
 
 

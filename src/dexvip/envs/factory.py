@@ -50,6 +50,8 @@ def make_env(cfg, worlds: int, seed: int, normalize: bool, transform_state: dict
     the env's ``transform.state_dict()`` (saved with checkpoints, loaded by evaluation); ``transform_state``
     starts them from such a state.
     """
+    # The noise transforms draw from this process's torch RNG (a collector process starts unseeded).
+    torch.manual_seed(seed)
     env = TransformedEnv(make_base_env(cfg, worlds, seed), make_env_transforms(cfg, normalize))
     if transform_state is not None:
         env.transform.load_state_dict(transform_state)

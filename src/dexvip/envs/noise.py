@@ -12,9 +12,9 @@ One transform per noise source:
   points so the noise reaches the policy's distance input.
 
 Randomness: every transform draws from torch's global RNG in the process it runs in, so the same
-``torch.manual_seed(s)`` before the env's first reset gives the same noise. On the outer env of a
-``ParallelEnv`` (as ``dexvip.envs.factory`` places them) that is the main process's RNG; inside workers,
-``ParallelEnv.set_seed`` seeds each worker's RNG.
+``torch.manual_seed(s)`` before the env's first reset gives the same noise. ``dexvip.envs.factory.make_env``
+seeds it with the env's seed, so each collector process (``collector.workers`` > 1) draws its own
+reproducible noise.
 
 Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
 are in physical units (metres, radians, pixel levels, action units).
