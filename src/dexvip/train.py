@@ -54,6 +54,14 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return (seed * 1_000_003 + iteration * 7_919) % (2**31 - 1)
 
 
+def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: bool, transform_state: dict | None):
+    """``make_env`` in a collector process, which ignores Ctrl-C: the terminal sends SIGINT to every process of
+    its group, and the training process handles it (fetches the workers' statistics, writes a checkpoint,
+    then stops them)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return make_env(cfg, worlds, seed, normalize, transform_state)
+
+
 def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_state: dict | None = None):
     """TorchRL's collector of ``frames`` frames: over ``env`` in this process when ``collector.workers`` is 1,
     else over ``collector.workers`` processes, each with its own env of ``worlds_per_worker`` worlds (started
@@ -73,7 +81,9 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
         return Collector(env, actor, **common)
     worlds = cfg.collector.worlds_per_worker
     factories = [
-        functools.partial(make_env, cfg, worlds, cfg.seed + i * worlds, cfg.collector.normalize_observations, transform_state)
+        functools.partial(
+            _collector_process_env, cfg, worlds, cfg.seed + i * worlds, cfg.collector.normalize_observations, transform_state
+        )
         for i in range(cfg.collector.workers)
     ]
     return MultiSyncCollector(factories, actor, **common)

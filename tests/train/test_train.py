@@ -109,23 +109,47 @@ def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
-    import signal
+def _interrupt_a_long_run(tmp_path, sig, *overrides: str, group: bool = False) -> tuple[int, str]:
+    """Start a long smoke run, send ``sig`` (to its whole process group with ``group``, as a terminal's Ctrl-C
+    does) once it has logged a batch, and return its exit code and stderr."""
     import time
 
     process = subprocess.Popen(
         [sys.executable, "-m", "dexvip.train", "experiment=smoke", "collector.total_frames=1000000",
-         "checkpoint_interval=1000000", "eval.after_training=false", f"hydra.run.dir={tmp_path}"],
-        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+         "checkpoint_interval=1000000", "eval.after_training=false", f"hydra.run.dir={tmp_path}", *overrides],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=group,
         env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
     )
     metrics = tmp_path / "metrics.jsonl"
     deadline = time.monotonic() + 120
     while not (metrics.exists() and metrics.read_text().strip()) and time.monotonic() < deadline:
         time.sleep(0.5)
-    process.send_signal(signal.SIGTERM)
+    if group:
+        os.killpg(process.pid, sig)
+    else:
+        process.send_signal(sig)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 0, stderr[-2000:]
+    return process.returncode, stderr
+
+
+def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
+    import signal
+
+    returncode, stderr = _interrupt_a_long_run(tmp_path, signal.SIGTERM)
+    assert returncode == 0, stderr[-2000:]
     state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert 0 < state["frames"] < 1_000_000
     assert state["frames"] == records(tmp_path)[-1]["frames"]
+
+
+@pytest.mark.slow
+def test_ctrl_c_with_collector_processes_writes_a_checkpoint_and_exits_cleanly(tmp_path):
+    import signal
+
+    returncode, stderr = _interrupt_a_long_run(
+        tmp_path, signal.SIGINT, "collector.workers=2", "collector.frames_per_batch=400", group=True
+    )
+    assert returncode == 0 and "Traceback" not in stderr, stderr[-2000:]
+    state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert state["frames"] == records(tmp_path)[-1]["frames"] > 0
+    assert "signal 2: checkpoint written" in (tmp_path / "train.log").read_text()
