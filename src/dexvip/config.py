@@ -162,8 +162,9 @@ class AgentConfig:
 
 @dataclasses.dataclass
 class CollectorConfig:
-    """Frames are environment steps summed over all worlds. ``workers`` processes each step
-    ``worlds_per_worker`` worlds in turn (one TorchRL step for all of them)."""
+    """Frames are environment steps summed over all worlds. Each of ``workers`` collector processes (1: the
+    training process itself) steps ``worlds_per_worker`` worlds in turn, one TorchRL step for all of them,
+    and runs a copy of the policy (``dexvip.train.make_collector``)."""
 
     total_frames: int = MISSING
     frames_per_batch: int = MISSING
