@@ -1,14 +1,17 @@
 """Speed of the grasping world (issue #2): steps/s against raw MuJoCo and gymnasium-robotics, and vision.
 
-One process, single-threaded. Interleaved blocks, the same uniform random actions in [-1, 1]^30 for all:
-  env        the composer GraspEnvironment with state observations and every per-step quantity
-  mj_step    ``mujoco.mj_step(model, data, 5)`` on the env's own compiled model, ctrl from the same mapping
-  gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms)
+One process, single-threaded. Interleaved blocks of whole episodes, the same uniform random actions in
+[-1, 1]^30 for all, and for the two dexvip rows the same objects and yaws (the trajectory, and so the
+contacts MuJoCo solves, depends on them):
+  env        the composer GraspEnvironment with state observations and every per-step quantity, resets timed
+  mj_step    ``mujoco.mj_step(model, data, 5)`` on the env's own compiled model, ctrl from the same mapping,
+             each episode's object placed by an (untimed) env reset
+  gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms), resets timed
   torchrl    the TorchRL ``GraspEnv`` of ``--worlds`` worlds in this process (frames/s), for reference
 then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
 Medians over blocks; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
-    python bench/env_speed.py [--objects all] [--blocks 7] [--steps 400]
+    python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2]
 """
 
 from __future__ import annotations
@@ -35,34 +38,44 @@ def load_config(objects: str, visual: bool):
         return compose("config", overrides=overrides)
 
 
-def time_env(env, actions: np.ndarray) -> float:
-    timestep = env.reset()
+def time_env(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
+    """Steps/s of the composer env over ``episodes`` (object index, yaw rad), resets included."""
+    steps = len(actions) // len(episodes)
     start = time.perf_counter()
-    for action in actions:
-        if timestep.last():
-            timestep = env.reset()
-        timestep = env.step(action)
-    return len(actions) / (time.perf_counter() - start)
+    for k, (index, yaw) in enumerate(episodes):
+        env.task.select_next_episode(index, yaw)
+        env.reset()
+        for action in actions[k * steps : (k + 1) * steps]:
+            env.step(action)
+    return steps * len(episodes) / (time.perf_counter() - start)
 
 
-def time_raw(env, actions: np.ndarray) -> float:
-    env.reset()
+def time_raw(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
+    """Steps/s of bare ``mj_step(model, data, 5)`` on the env's model over the same episodes and actions
+    (the env's reset places each object, untimed)."""
     model, data, task = env.physics.model.ptr, env.physics.data.ptr, env.task
-    start = time.perf_counter()
-    for action in actions:
-        data.ctrl[:] = task.ctrl_from_action(action)
-        mujoco.mj_step(model, data, 5)
-    return len(actions) / (time.perf_counter() - start)
+    steps = len(actions) // len(episodes)
+    elapsed = 0.0
+    for k, (index, yaw) in enumerate(episodes):
+        task.select_next_episode(index, yaw)
+        env.reset()
+        start = time.perf_counter()
+        for action in actions[k * steps : (k + 1) * steps]:
+            data.ctrl[:] = task.ctrl_from_action(action)
+            mujoco.mj_step(model, data, 5)
+        elapsed += time.perf_counter() - start
+    return steps * len(episodes) / elapsed
 
 
-def time_gymnasium(env, actions: np.ndarray) -> float:
-    env.reset(seed=0)
+def time_gymnasium(env, actions: np.ndarray, episodes: int) -> float:
+    """Steps/s of gymnasium-robotics' env over ``episodes`` episodes of equal length, resets included."""
+    steps = len(actions) // episodes
     start = time.perf_counter()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return len(actions) / (time.perf_counter() - start)
+    for k in range(episodes):
+        env.reset(seed=k)
+        for action in actions[k * steps : (k + 1) * steps]:
+            env.step(action)
+    return steps * episodes / (time.perf_counter() - start)
 
 
 def time_torchrl(env, steps: int) -> float:
@@ -80,7 +93,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", default="all", help="object set of conf/objects (default: all 27)")
     parser.add_argument("--blocks", type=int, default=7)
-    parser.add_argument("--steps", type=int, default=400, help="control steps per block")
+    parser.add_argument("--episodes", type=int, default=2, help="episodes (of env.episode_steps) per block")
     parser.add_argument("--worlds", type=int, default=8, help="worlds of the TorchRL row")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -97,20 +110,30 @@ def main() -> None:
     torchrl_env = make_base_env(cfg, args.worlds, seed=0)
     rng = np.random.default_rng(0)
     rows: dict[str, list[float]] = {"env": [], "mj_step": [], "gymnasium": [], "torchrl": []}
+    episode_steps = cfg.env.episode_steps
+    n_objects = len(world.task.objects.names)
+    low, high = np.deg2rad(cfg.env.yaw_range_deg)
     for _ in range(args.blocks):
-        actions = rng.uniform(-1.0, 1.0, size=(args.steps, 30))
-        rows["env"].append(time_env(world, actions))
-        rows["mj_step"].append(time_raw(world, actions))
-        rows["gymnasium"].append(time_gymnasium(relocate, actions.astype(np.float32)))
-        rows["torchrl"].append(time_torchrl(torchrl_env, max(1, args.steps // args.worlds)))
+        episodes = [(int(rng.integers(n_objects)), float(rng.uniform(low, high))) for _ in range(args.episodes)]
+        actions = rng.uniform(-1.0, 1.0, size=(args.episodes * episode_steps, 30))
+        rows["env"].append(time_env(world, actions, episodes))
+        rows["mj_step"].append(time_raw(world, actions, episodes))
+        rows["gymnasium"].append(time_gymnasium(relocate, actions.astype(np.float32), args.episodes))
+        rows["torchrl"].append(time_torchrl(torchrl_env, max(1, len(actions) // args.worlds)))
 
     vision_cfg = load_config(args.objects, visual=True)
     vision_world = make_world(vision_cfg.env, vision_cfg.obs, load_assets(vision_cfg.objects), seed=0)
-    vision = [time_env(vision_world, rng.uniform(-1.0, 1.0, size=(args.steps // 2, 30))) for _ in range(max(3, args.blocks // 2))]
+    vision = []
+    for _ in range(max(3, args.blocks // 2)):
+        episodes = [(int(rng.integers(n_objects)), float(rng.uniform(low, high)))]
+        vision.append(time_env(vision_world, rng.uniform(-1.0, 1.0, size=(episode_steps, 30)), episodes))
 
     medians = {name: float(np.median(values)) for name, values in rows.items()}
     medians["vision"] = float(np.median(vision))
-    print(f"objects={args.objects} ({len(world.task.objects.names)}), {args.blocks} blocks x {args.steps} steps, 1 thread")
+    print(
+        f"objects={args.objects} ({n_objects}), {args.blocks} blocks x {args.episodes} episodes x {episode_steps} steps, "
+        "1 thread"
+    )
     print(f"{'world':<34}{'median steps/s':>16}{'min':>10}{'max':>10}")
     labels = {
         "env": "dexvip composer env (state)",

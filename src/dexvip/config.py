@@ -16,9 +16,17 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 
+class FrictionCone(enum.Enum):
+    """MuJoCo's friction cone (``dexvip.sim.arena.ContactSolver``)."""
+
+    pyramidal = "pyramidal"
+    elliptic = "elliptic"
+
+
 @dataclasses.dataclass
 class PhysicsConfig:
-    """Supp. Table E: friction (sliding, torsional, rolling), damping (N m s / rad), object mass (kg)."""
+    """Supp. Table E: friction (sliding, torsional, rolling), damping (N m s / rad), object mass (kg); and
+    MuJoCo's contact solver (the paper is silent on it; see ``conf/env/adroit_table.yaml``)."""
 
     friction: list[float] = MISSING
     wrist_damping: float = MISSING
@@ -26,6 +34,9 @@ class PhysicsConfig:
     object_rotational_damping: float = MISSING
     object_mass: float = MISSING
     object_condim: int = MISSING
+    cone: FrictionCone = MISSING
+    impratio: float = MISSING
+    noslip_iterations: int = MISSING
 
 
 class ActionMode(enum.Enum):

@@ -2,7 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from dm_control import composer, mjcf
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactSolver:
+    """MuJoCo's friction model and solver for the whole world: ``cone`` ("pyramidal" or "elliptic"),
+    ``impratio`` (frictional to normal constraint impedance; > 1 makes friction stiffer, less slip) and
+    ``noslip_iterations`` (the post-solver that removes slip; 0 = off)."""
+
+    cone: str
+    impratio: float
+    noslip_iterations: int
 
 
 class TableArena(composer.Arena):
@@ -14,10 +27,7 @@ class TableArena(composer.Arena):
 
     def _build(self, table_friction: tuple[float, float, float], name: str = "arena"):
         super()._build(name=name)
-        # Solver options of the DAPG relocate model the Adroit comes from (pyramidal friction cones, MuJoCo's
-        # default tolerances), instead of composer's base arena (elliptic cones, noslip_tolerance 0, which
-        # forces every noslip iteration and makes each step ~3x slower).
-        self._mjcf_root.option.cone = "pyramidal"
+        # MuJoCo's default; composer's base arena sets 0, which forces every noslip iteration to run.
         self._mjcf_root.option.noslip_tolerance = 1e-6
         # Room for the constraints of a hand wrapped around an object of many convex pieces.
         self._mjcf_root.size.memory = "64M"
@@ -63,6 +73,13 @@ class TableArena(composer.Arena):
         self._mjcf_root.worldbody.add(
             "camera", name="third_person", pos=(0.75, -0.75, 0.6), xyaxes=(0.707, 0.707, 0, -0.3, 0.3, 0.9), fovy=45
         )
+
+    def set_contact_solver(self, solver: ContactSolver) -> None:
+        """Set the world's solver options. Call after attaching the hand: an attached model's ``<option>``
+        (the Adroit's, DAPG's ``noslip_iterations`` 20) is merged over the arena's at attach time."""
+        self._mjcf_root.option.cone = solver.cone
+        self._mjcf_root.option.impratio = solver.impratio
+        self._mjcf_root.option.noslip_iterations = solver.noslip_iterations
 
     @property
     def table_top(self) -> mjcf.Element:

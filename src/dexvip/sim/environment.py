@@ -8,6 +8,7 @@ import dm_env
 from dm_control import composer
 from dm_control.composer import environment as composer_environment
 
+from dexvip.sim.arena import ContactSolver
 from dexvip.sim.hand import EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics
 from dexvip.sim.task import GraspTask, StepQuantities, TaskConfig
@@ -106,6 +107,7 @@ def make_composer_env(
     object_physics: ObjectPhysics,
     camera: EgocentricCameraSpec,
     table_friction: tuple[float, float, float],
+    solver: ContactSolver,
     seed: int | None,
     reward_fn: Callable[[StepQuantities], float] | None = None,
 ) -> composer.Environment:
@@ -121,6 +123,7 @@ def make_composer_env(
         object_physics=object_physics,
         camera=camera,
         table_friction=table_friction,
+        solver=solver,
         reward_fn=reward_fn,
     )
     return GraspEnvironment(

@@ -1,10 +1,16 @@
 """The grasped object as a composer entity that holds a whole object set and switches between them.
 
 Switching objects must not recompile the MJCF (a recompile costs 60-80 ms per reset). So one free body
-carries the collision pieces of every object of the set; at each episode one object is made active: its
-geoms collide and are drawn, every other object's geoms are disabled (``contype = conaffinity = 0``) and
-moved to a hidden geom group, and the body's mass and inertia are set to the active object's. The
-simulated degrees of freedom stay those of one rigid object whatever the size of the set.
+carries every object of the set, each in a jointless child body of its own (rigidly attached, same frame);
+at each episode one object is made active: its geoms collide and are drawn, every other object's child body
+and geoms are disabled (``contype = conaffinity = 0``) and moved to a hidden geom group, and the free body's
+mass and inertia are set to the active object's. The simulated degrees of freedom stay those of one rigid
+object whatever the size of the set.
+
+Why a child body per object: MuJoCo's broadphase bounds and filters bodies, and its midphase walks one
+bounding-volume tree per body. With every object's pieces in one body, the body's box is the union of all
+objects and its tree holds every piece, so inactive objects still cost collision time (measured: the cup
+stepped 24% slower in the 27-object set than alone). A disabled child body is skipped by the broadphase.
 """
 
 from __future__ import annotations
@@ -79,8 +85,11 @@ class ObjectSet(composer.Entity):
         self._mjcf_root = mjcf.RootElement(model=name)
         self._body = self._mjcf_root.worldbody.add("body", name="body")
         self._geoms: list[list[mjcf.Element]] = []
+        self._shape_bodies: list[mjcf.Element] = []
         palette = np.array([[0.85, 0.3, 0.25], [0.25, 0.55, 0.85], [0.3, 0.7, 0.35], [0.85, 0.65, 0.2]])
         for k, asset in enumerate(self._assets):
+            shape_body = self._body.add("body", name=f"object{k}")
+            self._shape_bodies.append(shape_body)
             geoms = []
             for p, vertices in enumerate(asset.pieces):
                 # Named by position in the set: two objects of one name (e.g. a library and a ContactDB mug) coexist.
@@ -88,7 +97,7 @@ class ObjectSet(composer.Entity):
                     "mesh", name=f"object{k}_{p}", vertex=np.asarray(vertices, dtype=np.float64).ravel()
                 )
                 geoms.append(
-                    self._body.add(
+                    shape_body.add(
                         "geom", name=f"object{k}_{p}", type="mesh", mesh=mesh, friction=physics.friction,
                         condim=physics.condim, rgba=(*palette[k % len(palette)], 1.0),
                         # Every geom is compiled to collide (MuJoCo refuses to enable one that was not);
@@ -170,6 +179,9 @@ class ObjectSet(composer.Entity):
             model.geom_contype[ids] = on
             model.geom_conaffinity[ids] = on
             model.geom_group[ids] = VISIBLE_GROUP if on else HIDDEN_GROUP
+            shape_body = physics.bind(self._shape_bodies[k]).element_id
+            model.body_contype[shape_body] = on
+            model.body_conaffinity[shape_body] = on
         inertia = self._inertias[index]
         body_id = physics.bind(self._body).element_id
         model.body_mass[body_id] = inertia.mass

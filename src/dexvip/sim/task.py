@@ -18,7 +18,7 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 
 from dexvip.errors import UserError
-from dexvip.sim.arena import TableArena
+from dexvip.sim.arena import ContactSolver, TableArena
 from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics, ObjectSet
 from dexvip.sim.vision import EgocentricVision
@@ -107,12 +107,14 @@ class GraspTask(composer.Task):
         object_physics: ObjectPhysics,
         camera: EgocentricCameraSpec,
         table_friction: tuple[float, float, float],
+        solver: ContactSolver,
         reward_fn: Callable[[StepQuantities], float] | None = None,
     ):
         self._config = config
         self._arena = TableArena(table_friction=table_friction)
         self._hand = AdroitHand(physics=hand_physics, camera=camera)
         self._arena.attach(self._hand)
+        self._arena.set_contact_solver(solver)
         self._objects = ObjectSet(assets=assets, physics=object_physics)
         self._arena.add_free_entity(self._objects)
         self._reward_fn = reward_fn

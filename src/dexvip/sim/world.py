@@ -7,6 +7,7 @@ import dataclasses
 import functools
 from collections.abc import Sequence
 
+from dexvip.sim.arena import ContactSolver
 from dexvip.sim.environment import make_composer_env
 from dexvip.sim.hand import EgocentricCameraSpec, HandPhysics
 from dexvip.sim.objects import load_object, object_set
@@ -86,5 +87,10 @@ def make_world(env_cfg, obs_cfg, assets: Sequence, seed: int | None, object_mass
         ),
         camera=EgocentricCameraSpec(tuple(env_cfg.camera_pos), env_cfg.camera_pitch_deg, env_cfg.camera_fovy_deg),
         table_friction=friction,
+        solver=ContactSolver(
+            cone=getattr(physics.cone, "value", physics.cone),
+            impratio=physics.impratio,
+            noslip_iterations=physics.noslip_iterations,
+        ),
         seed=seed,
     )
