@@ -9,7 +9,7 @@ contacts MuJoCo solves, depends on them):
   gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms), resets timed
   torchrl    the TorchRL ``GraspEnv`` of ``--worlds`` worlds in this process (frames/s), for reference
 then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
-Medians over blocks; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
+Medians over blocks; ratios are medians of per-block ratios; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
     python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2]
 """
@@ -145,11 +145,11 @@ def main() -> None:
     for name, label in labels.items():
         values = vision if name == "vision" else rows[name]
         print(f"{label:<34}{medians[name]:>16.0f}{min(values):>10.0f}{max(values):>10.0f}")
-    print(
-        f"env/mj_step={medians['env'] / medians['mj_step']:.2f} "
-        f"env/gymnasium={medians['env'] / medians['gymnasium']:.2f} "
-        f"vision_steps_per_s={medians['vision']:.0f}"
-    )
+    # Ratios per block (both rows of a block ran the same episodes, close in time), then their median: the
+    # machine's speed drifts between blocks more than the rows differ within one.
+    env_raw = float(np.median(np.array(rows["env"]) / np.array(rows["mj_step"])))
+    env_gym = float(np.median(np.array(rows["env"]) / np.array(rows["gymnasium"])))
+    print(f"env/mj_step={env_raw:.2f} env/gymnasium={env_gym:.2f} vision_steps_per_s={medians['vision']:.0f}")
 
 
 if __name__ == "__main__":

@@ -212,3 +212,36 @@ def test_relative_actions_move_the_targets_by_steps_from_the_initial_pose():
 def test_an_unknown_action_mode_fails_at_start_naming_the_field():
     with pytest.raises(Exception, match="action_mode"):
         compose_config("env.action_mode=delta")
+
+
+def test_only_the_active_object_collides_and_inactive_ones_skip_the_broadphase(world_all):
+    env = world_all
+    physics = env.physics
+    objects = env.task.objects
+    for index in (0, 7, 26):
+        env.task.select_next_episode(index, 0.0)
+        env.reset()
+        # Pushed 1 cm into the table, every object of the set would touch it if it took part in collisions.
+        joint = physics.bind(objects._free_joint())
+        joint.qpos[2] -= 0.01
+        physics.forward()
+        contact_geoms = physics.data.contact.geom[: physics.data.ncon].ravel()
+        active = set(objects.geom_ids(physics).tolist())
+        touching = set(contact_geoms.tolist()) & set(objects.all_geom_ids(physics).tolist())
+        assert touching and touching <= active, objects.names[index]
+        shape_bodies = physics.model.geom_bodyid[objects.all_geom_ids(physics)]
+        active_body = physics.model.geom_bodyid[objects.geom_ids(physics)][0]
+        for body in set(shape_bodies.tolist()) - {active_body}:
+            assert physics.model.body_contype[body] == 0 and physics.model.body_conaffinity[body] == 0
+
+
+def test_contact_solver_comes_from_the_config():
+    def solver_of(*overrides):
+        cfg = compose_config("objects=quick", *overrides)
+        env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+        opt = env.physics.model.opt
+        return int(opt.cone), float(opt.impratio), int(opt.noslip_iterations)
+
+    assert solver_of() == (1, 10.0, 0)  # elliptic, conf/env/adroit_table.yaml
+    dapg = ("env.physics.cone=pyramidal", "env.physics.impratio=1", "env.physics.noslip_iterations=20")
+    assert solver_of(*dapg) == (0, 1.0, 20)

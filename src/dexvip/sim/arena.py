@@ -33,6 +33,10 @@ class TableArena(composer.Arena):
         self._mjcf_root.size.memory = "64M"
         self._mjcf_root.visual.quality.shadowsize = 0
         self._mjcf_root.visual.quality.offsamples = 0
+        # Coarser spheres and capsules (MuJoCo: 28 slices x 16 stacks): the hand's ~50 capsules are most of the
+        # triangles the CPU rasteriser draws, and at 64x64 pixels the facets do not show (measured 1.7x frames/s).
+        self._mjcf_root.visual.quality.numslices = 12
+        self._mjcf_root.visual.quality.numstacks = 6
         getattr(self._mjcf_root.visual, "global").offwidth = 640
         getattr(self._mjcf_root.visual, "global").offheight = 480
         self._mjcf_root.visual.headlight.ambient = (0.4, 0.4, 0.4)

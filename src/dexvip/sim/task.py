@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
+from scipy.spatial.distance import cdist
 
 from dexvip.errors import UserError
 from dexvip.sim.arena import ContactSolver, TableArena
@@ -23,12 +24,13 @@ from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics, ObjectSet
 from dexvip.sim.vision import EgocentricVision
 
-# Geom categories for the contact classification, and which of (hand–object, object–table, hand–table) a
-# contact between two categories is, in either order.
+# Geom categories for the contact classification, and the bit of (hand–object, object–table, hand–table)
+# that a contact between two categories sets, in either order.
 _OTHER, _HAND, _OBJECT, _TABLE = 0, 1, 2, 3
-_PAIR_FLAGS = np.zeros((4, 4, 3), dtype=bool)
-for _flag, (_a, _b) in enumerate(((_HAND, _OBJECT), (_OBJECT, _TABLE), (_HAND, _TABLE))):
-    _PAIR_FLAGS[_a, _b, _flag] = _PAIR_FLAGS[_b, _a, _flag] = True
+_HAND_OBJECT, _OBJECT_TABLE, _HAND_TABLE = 1, 2, 4
+_PAIR_BITS = np.zeros((4, 4), dtype=np.uint8)
+for _bit, (_a, _b) in ((_HAND_OBJECT, (_HAND, _OBJECT)), (_OBJECT_TABLE, (_OBJECT, _TABLE)), (_HAND_TABLE, (_HAND, _TABLE))):
+    _PAIR_BITS[_a, _b] = _PAIR_BITS[_b, _a] = _bit
 
 
 ACTION_MODES = ("absolute", "relative")
@@ -244,10 +246,8 @@ class GraspTask(composer.Task):
         contact = physics.data.contact
         ncon = physics.data.ncon
         if ncon:
-            cats = self._geom_category[contact.geom[:ncon]]
-            on_table = ((cats[:, 0] == _OBJECT) & (cats[:, 1] == _TABLE)) | (
-                (cats[:, 0] == _TABLE) & (cats[:, 1] == _OBJECT)
-            )
+            geoms = contact.geom[:ncon]
+            on_table = (self._contact_bits[geoms[:, 0], geoms[:, 1]] & _OBJECT_TABLE).astype(bool)
             deepest = contact.dist[:ncon][on_table].min(initial=0.0)
             if deepest < -self._config.max_initial_penetration:
                 raise SimulationError(
@@ -313,23 +313,24 @@ class GraspTask(composer.Task):
     def _cache_active_object(self) -> None:
         self._object_name = self._objects.active_asset.name
         self._aff_local = self._objects.affordance_points_local()
+        # The contact bits of every geom pair: one table lookup per contact at each step.
+        self._contact_bits = _PAIR_BITS[self._geom_category[:, None], self._geom_category[None, :]]
 
     def _update_quantities(self, physics) -> None:
         data = physics.data.ptr  # the raw MjData: attribute access through composer's proxy costs per call
         ncon = data.ncon
         if ncon:
-            cats = self._geom_category[data.contact.geom[:ncon]]
-            seen = _PAIR_FLAGS[cats[:, 0], cats[:, 1]].any(axis=0)
-            hand_object, object_table, hand_table = bool(seen[0]), bool(seen[1]), bool(seen[2])
+            geoms = data.contact.geom[:ncon]
+            seen = int(np.bitwise_or.reduce(self._contact_bits[geoms[:, 0], geoms[:, 1]]))
         else:
-            hand_object = object_table = hand_table = False
+            seen = 0
+        hand_object, object_table, hand_table = bool(seen & _HAND_OBJECT), bool(seen & _OBJECT_TABLE), bool(seen & _HAND_TABLE)
         grasped = hand_object and not object_table
         touch = data.sensordata[self._touch_adr] > self._config.touch_threshold
         body = self._object_body_id
         xpos = data.xpos[body].copy()
         aff_points = xpos + self._aff_local @ data.xmat[body].reshape(3, 3).T
         hand_points = data.site_xpos[self._hand_point_ids]
-        offsets = hand_points[:, None, :] - aff_points[None, :, :]
         self._quantities = StepQuantities(
             object_name=self._object_name,
             grasped=grasped,
@@ -341,7 +342,7 @@ class GraspTask(composer.Task):
             touch_fraction=float(np.count_nonzero(touch)) / touch.size,
             hand_points=hand_points,
             aff_points=aff_points,
-            hand_aff_dist=np.sqrt(np.einsum("ijk,ijk->ij", offsets, offsets)),
+            hand_aff_dist=cdist(hand_points, aff_points),
             object_pos=xpos,
             object_quat=data.xquat[body].copy(),
             object_com=data.xipos[body].copy(),
