@@ -32,10 +32,10 @@ physics:
   object_mass: 1.0
   # GRAFF's ContactDB objects use condim 4 (sliding + torsional friction).
   object_condim: 4
-  # MuJoCo's contact solver (the paper is silent). DAPG's Adroit model uses pyramidal cones and 20 noslip
-  # iterations; elliptic cones with impratio 10 and no noslip (MuJoCo's advice for grasping) hold grasps
-  # better and step faster: the oracle lifted 100 of 270 object-yaws (20/27 objects) this way against 66
-  # (15/27) with DAPG's settings, and raw physics ran ~1.5x faster (README, "The simulated world").
-  cone: elliptic
-  impratio: 10.0
-  noslip_iterations: 0
+  # MuJoCo's contact solver (the paper is silent): DAPG's Adroit model's, pyramidal cones and 20 noslip
+  # iterations. env.physics.cone=elliptic env.physics.impratio=10 env.physics.noslip_iterations=0 holds
+  # the oracle's grasps better and steps faster, but the quickstart did not learn under it (README, "The
+  # contact solver").
+  cone: pyramidal
+  impratio: 1.0
+  noslip_iterations: 20

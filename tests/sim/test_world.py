@@ -242,6 +242,6 @@ def test_contact_solver_comes_from_the_config():
         opt = env.physics.model.opt
         return int(opt.cone), float(opt.impratio), int(opt.noslip_iterations)
 
-    assert solver_of() == (1, 10.0, 0)  # elliptic, conf/env/adroit_table.yaml
-    dapg = ("env.physics.cone=pyramidal", "env.physics.impratio=1", "env.physics.noslip_iterations=20")
-    assert solver_of(*dapg) == (0, 1.0, 20)
+    assert solver_of() == (0, 1.0, 20)  # DAPG's: pyramidal, conf/env/adroit_table.yaml
+    elliptic = ("env.physics.cone=elliptic", "env.physics.impratio=10", "env.physics.noslip_iterations=0")
+    assert solver_of(*elliptic) == (1, 10.0, 0)

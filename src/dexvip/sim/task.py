@@ -36,6 +36,19 @@ for _bit, (_a, _b) in ((_HAND_OBJECT, (_HAND, _OBJECT)), (_OBJECT_TABLE, (_OBJEC
 ACTION_MODES = ("absolute", "relative")
 
 
+def _contiguous(ids: np.ndarray) -> slice | np.ndarray:
+    """``ids`` as a slice when they are consecutive (a view instead of a fancy-indexed copy), else as is."""
+    ids = np.asarray(ids)
+    if ids.size and np.array_equal(ids, np.arange(ids[0], ids[0] + ids.size)):
+        return slice(int(ids[0]), int(ids[0]) + ids.size)
+    return ids
+
+
+def _unit_clip(action: np.ndarray) -> np.ndarray:
+    """``action`` clipped to [-1, 1] by two ufuncs (``np.clip``'s Python dispatch costs more than the clip)."""
+    return np.minimum(np.maximum(action, -1.0), 1.0)
+
+
 class SimulationError(UserError):
     """The world cannot start an episode (e.g. an object intersecting or falling through the table)."""
 
@@ -180,11 +193,11 @@ class GraspTask(composer.Task):
         self._geom_category[hand_geoms] = _HAND
         self._geom_category[physics.bind(self._arena.table_geoms).element_id] = _TABLE
         self._object_geom_ids = self._objects.all_geom_ids(physics)
-        self._touch_adr = np.asarray(physics.bind(self._hand.touch_sensors).adr)
+        self._touch_adr = _contiguous(physics.bind(self._hand.touch_sensors).adr)
         self._hand_point_ids = np.asarray(physics.bind(self._hand.hand_point_sites).element_id)
         self._object_body_id = physics.bind(self._objects.body).element_id
-        self._qpos_adr = np.asarray(physics.bind(self._hand.joints).qposadr)
-        self._qvel_adr = np.asarray(physics.bind(self._hand.joints).dofadr)
+        self._qpos_adr = _contiguous(physics.bind(self._hand.joints).qposadr)
+        self._qvel_adr = _contiguous(physics.bind(self._hand.joints).dofadr)
         actuators = physics.bind(self._hand.actuators)
         ctrlrange = np.asarray(actuators.ctrlrange)
         self._ctrl_low, self._ctrl_high = ctrlrange[:, 0], ctrlrange[:, 1]
@@ -194,7 +207,8 @@ class GraspTask(composer.Task):
             if self._config.action_mode == "relative"
             else None
         )
-        self._actuator_ids = np.asarray(actuators.element_id)
+        self._actuator_ids = _contiguous(actuators.element_id)
+        self._take_data_views(physics)
         joint_range = np.asarray(physics.bind(self._hand.joints).range)
         if self._config.initial_hand_pose is None:
             self._initial_pose = np.clip(np.zeros(30), joint_range[:, 0], joint_range[:, 1])
@@ -260,10 +274,9 @@ class GraspTask(composer.Task):
         if self._relative_step is None:
             self._ctrl_target = self.ctrl_from_action(action)
         else:
-            self._ctrl_target = np.clip(
-                self._ctrl_target + np.clip(action, -1.0, 1.0) * self._relative_step, self._ctrl_low, self._ctrl_high
-            )
-        physics.data.ptr.ctrl[self._actuator_ids] = self._ctrl_target
+            step = _unit_clip(action) * self._relative_step
+            self._ctrl_target = np.minimum(np.maximum(self._ctrl_target + step, self._ctrl_low), self._ctrl_high)
+        self._mj_ctrl[self._actuator_ids] = self._ctrl_target
 
     def after_step(self, physics, random_state):
         del random_state
@@ -273,7 +286,7 @@ class GraspTask(composer.Task):
     def _check_above_table(self) -> None:
         """An object below the table top within the table's footprint fell through it: its collision pieces
         are broken (a thrown object lands on the floor, outside the footprint)."""
-        x, y, z = self._quantities.object_com
+        x, y, z = self._quantities.object_com.tolist()
         if z < -0.05 and abs(x) < 0.45 and abs(y) < 0.45:
             asset = self._objects.active_asset
             raise SimulationError(
@@ -301,7 +314,7 @@ class GraspTask(composer.Task):
 
     def ctrl_from_action(self, action: np.ndarray) -> np.ndarray:
         """Actuator targets (rad or m) for an action in [-1, 1]^30 under ``action_mode=absolute``."""
-        return self._ctrl_low + (np.clip(action, -1.0, 1.0) + 1.0) * self._ctrl_half_span
+        return self._ctrl_low + (_unit_clip(action) + 1.0) * self._ctrl_half_span
 
     def action_from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
         """The action in [-1, 1]^30 that moves the actuator targets to ``ctrl`` (rad or m) at the next step:
@@ -310,6 +323,21 @@ class GraspTask(composer.Task):
             return np.clip((ctrl - self._ctrl_target) / self._relative_step, -1.0, 1.0)
         return np.clip(2.0 * (ctrl - self._ctrl_low) / (self._ctrl_high - self._ctrl_low) - 1.0, -1.0, 1.0)
 
+    def _take_data_views(self, physics) -> None:
+        """Views into the compiled ``MjData`` of what every control step reads and writes, taken once: each
+        attribute access on ``MjData`` builds a new array object, a dozen per step otherwise. The views stay
+        valid as long as this compilation's ``MjData`` (``after_compile`` takes them anew)."""
+        data = physics.data.ptr
+        body = self._object_body_id
+        self._mj_data = data  # its contact array changes length every step: read through ``data.contact``
+        self._mj_ctrl = data.ctrl
+        self._mj_sensordata = data.sensordata
+        self._mj_site_xpos = data.site_xpos
+        self._mj_qpos, self._mj_qvel = data.qpos, data.qvel
+        self._mj_object_xpos, self._mj_object_xquat = data.xpos[body], data.xquat[body]
+        self._mj_object_xmat = data.xmat[body].reshape(3, 3)
+        self._mj_object_com = data.xipos[body]
+
     def _cache_active_object(self) -> None:
         self._object_name = self._objects.active_asset.name
         self._aff_local = self._objects.affordance_points_local()
@@ -317,7 +345,7 @@ class GraspTask(composer.Task):
         self._contact_bits = _PAIR_BITS[self._geom_category[:, None], self._geom_category[None, :]]
 
     def _update_quantities(self, physics) -> None:
-        data = physics.data.ptr  # the raw MjData: attribute access through composer's proxy costs per call
+        data = self._mj_data
         ncon = data.ncon
         if ncon:
             geoms = data.contact.geom[:ncon]
@@ -326,11 +354,11 @@ class GraspTask(composer.Task):
             seen = 0
         hand_object, object_table, hand_table = bool(seen & _HAND_OBJECT), bool(seen & _OBJECT_TABLE), bool(seen & _HAND_TABLE)
         grasped = hand_object and not object_table
-        touch = data.sensordata[self._touch_adr] > self._config.touch_threshold
-        body = self._object_body_id
-        xpos = data.xpos[body].copy()
-        aff_points = xpos + self._aff_local @ data.xmat[body].reshape(3, 3).T
-        hand_points = data.site_xpos[self._hand_point_ids]
+        touch = self._mj_sensordata[self._touch_adr] > self._config.touch_threshold
+        xpos = self._mj_object_xpos.copy()
+        aff_points = self._aff_local @ self._mj_object_xmat.T + xpos
+        hand_points = self._mj_site_xpos[self._hand_point_ids]
+        com = self._mj_object_com.copy()
         self._quantities = StepQuantities(
             object_name=self._object_name,
             grasped=grasped,
@@ -344,11 +372,11 @@ class GraspTask(composer.Task):
             aff_points=aff_points,
             hand_aff_dist=cdist(hand_points, aff_points),
             object_pos=xpos,
-            object_quat=data.xquat[body].copy(),
-            object_com=data.xipos[body].copy(),
-            object_lift=float(data.xipos[body, 2]) - self._start_com_height,
-            joint_pos=data.qpos[self._qpos_adr],
-            joint_vel=data.qvel[self._qvel_adr],
+            object_quat=self._mj_object_xquat.copy(),
+            object_com=com,
+            object_lift=float(com[2]) - self._start_com_height,
+            joint_pos=self._mj_qpos[self._qpos_adr].copy(),
+            joint_vel=self._mj_qvel[self._qvel_adr].copy(),
         )
         if self._vision is not None:
             self._vision.update(physics, aff_points)
