@@ -11,7 +11,7 @@ contacts MuJoCo solves, depends on them):
 then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
 Medians over blocks; ratios are medians of per-block ratios; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
-    python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2]
+    python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2] [hydra overrides of the world ...]
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from dexvip import paths
 from dexvip.config import register_configs
 
 
-def load_config(objects: str, visual: bool):
+def load_config(objects: str, visual: bool, extra: tuple[str, ...] = ()):
     register_configs()
-    overrides = [f"objects={objects}", f"obs={'visual' if visual else 'state'}", "reward=aff"]
+    overrides = [f"objects={objects}", f"obs={'visual' if visual else 'state'}", "reward=aff", *extra]
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         return compose("config", overrides=overrides)
 
@@ -95,6 +95,7 @@ def main() -> None:
     parser.add_argument("--blocks", type=int, default=7)
     parser.add_argument("--episodes", type=int, default=2, help="episodes (of env.episode_steps) per block")
     parser.add_argument("--worlds", type=int, default=8, help="worlds of the TorchRL row")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the world, e.g. env.physics.cone=elliptic")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
@@ -104,7 +105,7 @@ def main() -> None:
     from dexvip.envs.factory import make_base_env
     from dexvip.sim.world import load_assets, make_world
 
-    cfg = load_config(args.objects, visual=False)
+    cfg = load_config(args.objects, visual=False, extra=tuple(args.overrides))
     world = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
     relocate = gym.make("AdroitHandRelocate-v1")
     torchrl_env = make_base_env(cfg, args.worlds, seed=0)
@@ -121,7 +122,7 @@ def main() -> None:
         rows["gymnasium"].append(time_gymnasium(relocate, actions.astype(np.float32), args.episodes))
         rows["torchrl"].append(time_torchrl(torchrl_env, max(1, len(actions) // args.worlds)))
 
-    vision_cfg = load_config(args.objects, visual=True)
+    vision_cfg = load_config(args.objects, visual=True, extra=tuple(args.overrides))
     vision_world = make_world(vision_cfg.env, vision_cfg.obs, load_assets(vision_cfg.objects), seed=0)
     vision = []
     for _ in range(max(3, args.blocks // 2)):
@@ -130,9 +131,11 @@ def main() -> None:
 
     medians = {name: float(np.median(values)) for name, values in rows.items()}
     medians["vision"] = float(np.median(vision))
+    solver = cfg.env.physics
     print(
         f"objects={args.objects} ({n_objects}), {args.blocks} blocks x {args.episodes} episodes x {episode_steps} steps, "
-        "1 thread"
+        f"1 thread; solver: {getattr(solver.cone, 'value', solver.cone)} cones, impratio {solver.impratio}, "
+        f"noslip {solver.noslip_iterations}"
     )
     print(f"{'world':<34}{'median steps/s':>16}{'min':>10}{'max':>10}")
     labels = {

@@ -81,3 +81,22 @@ def test_a_physics_blow_up_truncates_the_episode_and_is_flagged(cfg):
     # The next reset starts a clean episode in the blown-up world.
     again = env.reset(out.set("_reset", out["done"]))
     assert not again["diverged"].any() and torch.isfinite(again["joint_pos"]).all()
+
+
+def test_an_object_forced_through_the_table_ends_that_episode_only(cfg, caplog):
+    env = make_base_env(cfg, 2, seed=0)
+    td = env.reset()
+    world = env.composer_envs[1]
+    # The task's fall-through check sees the object below the table top within its footprint.
+    joint = world.physics.bind(world.task.objects._free_joint())  # noqa: SLF001
+    joint.qpos[2] = -0.3
+    td["action"] = torch.zeros(2, 30)
+    with caplog.at_level("WARNING"):
+        out = env.step(td)["next"]
+    assert out["diverged"].flatten().tolist() == [False, True]
+    assert out["done"].flatten().tolist() == [False, True]
+    assert out["reward"][1].item() == 0.0
+    assert "fell through the table" in caplog.text and world.task.quantities.object_name in caplog.text
+    again = env.reset(out.set("_reset", out["done"]))
+    assert not again["diverged"].any()
+    assert again["object_index"].shape == (2, 1)

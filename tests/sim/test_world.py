@@ -245,3 +245,38 @@ def test_contact_solver_comes_from_the_config():
     assert solver_of() == (0, 1.0, 20)  # DAPG's: pyramidal, conf/env/adroit_table.yaml
     elliptic = ("env.physics.cone=elliptic", "env.physics.impratio=10", "env.physics.noslip_iterations=0")
     assert solver_of(*elliptic) == (1, 10.0, 0)
+
+
+def test_contact_flags_agree_with_a_classification_of_the_contact_array(world_all):
+    """The flags come from MuJoCo's contact sensors; here they are checked against the contacts themselves."""
+    env = world_all
+    physics, model = env.physics, env.physics.model
+    hand_root = physics.bind(env.task.hand.root_body).element_id
+    hand_bodies = {b for b in range(model.nbody) if hand_root in _ancestors(model, b)}
+    table = set(physics.bind(env.task.arena.table_geoms).element_id.tolist())
+    rng = np.random.default_rng(1)
+    seen = np.zeros(3, int)
+    for index in range(0, 27, 3):
+        env.task.select_next_episode(index, None)
+        env.reset()
+        active = set(env.task.objects.geom_ids(physics).tolist())
+        for _ in range(120):
+            env.step(rng.uniform(-1, 1, 30))
+            kinds = [
+                ("hand" if model.geom_bodyid[g] in hand_bodies else "object" if g in active else "table" if g in table else "other")
+                for g in physics.data.contact.geom[: physics.data.ncon].ravel()
+            ]
+            pairs = {frozenset(kinds[i : i + 2]) for i in range(0, len(kinds), 2)}
+            expected = [frozenset(p) in pairs for p in (("hand", "object"), ("object", "table"), ("hand", "table"))]
+            q = env.task.quantities
+            assert [q.hand_object_contact, q.object_table_contact, q.hand_table_contact] == expected
+            seen += expected
+    assert (seen > 0).all(), seen  # every flag was exercised
+
+
+def _ancestors(model, body: int) -> set[int]:
+    chain = {body}
+    while body:
+        body = model.body_parentid[body]
+        chain.add(body)
+    return chain

@@ -8,12 +8,15 @@ worlds instead of once per world, which is most of the difference between ~300 a
 
 It outputs float32 observations, the reward of a ``RewardFunction`` with every term under
 ``reward_terms``, and per-step flags (grasped, lifted, touch fraction, object index, divergence).
-Episodes end by the time limit (``truncated``) or a physics blow-up (NaN/inf or MuJoCo instability:
-``truncated`` too, flagged ``diverged``, reward 0), never by ``terminated``: grasping has no terminal state.
+Episodes end by the time limit (``truncated``) or a physics blow-up (NaN/inf, MuJoCo instability, or the
+object forced through the table: ``truncated`` too, flagged ``diverged``, reward 0, a warning naming the
+object), never by ``terminated``: grasping has no terminal state. A blow-up in one world out of thousands
+of episodes ends that episode, not the training run.
 """
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,6 +26,9 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from dexvip.rewards import RewardFunction
+from dexvip.sim.task import SimulationError
+
+log = logging.getLogger(__name__)
 
 STATE_KEYS = ("joint_pos", "joint_vel", "touch", "hand_points", "aff_points", "hand_aff_dist", "ctrl_target")
 VISUAL_KEYS = ("rgb", "depth", "aff_map")
@@ -148,14 +154,21 @@ class GraspEnv(EnvBase):
         rewards = np.zeros(n, np.float32)
         ended = np.zeros(n, bool)
         for i, (env, task) in enumerate(zip(self._envs, self._tasks)):
-            timestep = env.step(actions[i])
-            observation = timestep.observation
-            diverged = bool(timestep.last() and timestep.discount == 0.0) or not all(
-                np.isfinite(observation[key]).all() for key in STATE_KEYS
+            try:
+                timestep = env.step(actions[i])
+            except SimulationError as error:
+                # The hand drove the object through the table top (the task's check): end this episode only.
+                log.warning("world %d: %s; episode ended as diverged", i, error)
+                timestep = None
+            observation = self._last[i] if timestep is None else timestep.observation
+            diverged = (
+                timestep is None
+                or bool(timestep.last() and timestep.discount == 0.0)
+                or not all(np.isfinite(observation[key]).all() for key in STATE_KEYS)
             )
             if diverged:
                 self._last_terms[i] = 0.0
-                if not timestep.last():
+                if timestep is None or not timestep.last():
                     # Composer does not know the episode is over: its next step must start a new one.
                     env._reset_next_step = True  # noqa: SLF001
             else:
@@ -163,7 +176,7 @@ class GraspEnv(EnvBase):
                 self._last_terms[i] = [terms[name] for name in self._term_names]
             self._diverged[i] = diverged
             self._last[i] = observation
-            ended[i] = timestep.last() or diverged
+            ended[i] = diverged or timestep.last()
         out = self._pack()
         ended_t = torch.from_numpy(ended).unsqueeze(-1)
         out.update(

@@ -56,8 +56,10 @@ class TableArena(composer.Arena):
             material=floor_material, contype=0, conaffinity=1,
         )
         self._table = self._mjcf_root.worldbody.add("body", name="table")
+        # 20 cm thick: a hand pressing an object into a thin top can push it past the box's mid-plane, where
+        # MuJoCo's contact normal flips and the object drops through (seen once with a 5 cm top in training).
         self._table_top = self._table.add(
-            "geom", name="table_top", type="box", size=(0.45, 0.45, 0.025), pos=(0, 0, -0.025),
+            "geom", name="table_top", type="box", size=(0.45, 0.45, 0.1), pos=(0, 0, -0.1),
             friction=table_friction, material=table_material,
         )
         # A low rim along the table's edges keeps a pushed object on the table: an object that falls to the
@@ -88,6 +90,10 @@ class TableArena(composer.Arena):
     @property
     def table_top(self) -> mjcf.Element:
         return self._table_top
+
+    @property
+    def table_body(self) -> mjcf.Element:
+        return self._table
 
     @property
     def table_geoms(self) -> list[mjcf.Element]:

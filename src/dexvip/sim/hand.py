@@ -107,6 +107,11 @@ class AdroitHand(composer.Entity):
         return self._mjcf_root
 
     @property
+    def root_body(self) -> mjcf.Element:
+        """The forearm, which carries the arm's joints: its subtree is the whole hand."""
+        return self._mjcf_root.find("body", "forearm")
+
+    @property
     def joints(self):
         """The 30 joints, in ``adroit_model.JOINTS`` order."""
         return self._joints

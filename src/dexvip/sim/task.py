@@ -4,8 +4,9 @@ The task exposes the per-step quantities that rewards and metrics read (``StepQu
 touch, hand points, affordance points, their distances, the object pose. It defines no reward of its own
 beyond an optional ``reward_fn`` of those quantities (the reward terms live in ``dexvip.rewards``).
 
-Everything heavy is computed once per control step (``after_step``), never per physics substep, and the
-contact tests are vectorised over MuJoCo's contact array.
+Everything heavy is computed once per control step (``after_step``), never per physics substep; the
+contact flags are counted by MuJoCo's contact sensors (hand = every geom of the hand's subtree, object =
+the active object, table = its top and rim).
 """
 
 from __future__ import annotations
@@ -24,13 +25,8 @@ from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics, ObjectSet
 from dexvip.sim.vision import EgocentricVision
 
-# Geom categories for the contact classification, and the bit of (hand–object, object–table, hand–table)
-# that a contact between two categories sets, in either order.
-_OTHER, _HAND, _OBJECT, _TABLE = 0, 1, 2, 3
-_HAND_OBJECT, _OBJECT_TABLE, _HAND_TABLE = 1, 2, 4
-_PAIR_BITS = np.zeros((4, 4), dtype=np.uint8)
-for _bit, (_a, _b) in ((_HAND_OBJECT, (_HAND, _OBJECT)), (_OBJECT_TABLE, (_OBJECT, _TABLE)), (_HAND_TABLE, (_HAND, _TABLE))):
-    _PAIR_BITS[_a, _b] = _PAIR_BITS[_b, _a] = _bit
+# Geom categories, to find the object's contacts with the table at reset.
+_OTHER, _OBJECT, _TABLE = 0, 1, 2
 
 
 ACTION_MODES = ("absolute", "relative")
@@ -132,6 +128,15 @@ class GraspTask(composer.Task):
         self._arena.set_contact_solver(solver)
         self._objects = ObjectSet(assets=assets, physics=object_physics)
         self._arena.add_free_entity(self._objects)
+        # MuJoCo counts the contacts of the three pairs in C as it detects them (contact sensors): the flags
+        # cost one read of three numbers per step instead of a classification of the contact array.
+        hand, table, objects = self._hand.root_body, self._arena.table_body, self._objects.body
+        sensors = self._arena.mjcf_model.sensor
+        self._contact_sensors = (
+            sensors.add("contact", name="hand_object", subtree1=hand, subtree2=objects, data="found"),
+            sensors.add("contact", name="object_table", subtree1=objects, body2=table, data="found"),
+            sensors.add("contact", name="hand_table", subtree1=hand, body2=table, data="found"),
+        )
         self._reward_fn = reward_fn
         self.set_timesteps(control_timestep=config.control_timestep, physics_timestep=config.physics_timestep)
         self._quantities: StepQuantities | None = None
@@ -147,6 +152,10 @@ class GraspTask(composer.Task):
     # ----- composer API -------------------------------------------------------------------------------
     @property
     def root_entity(self):
+        return self._arena
+
+    @property
+    def arena(self) -> TableArena:
         return self._arena
 
     @property
@@ -188,12 +197,11 @@ class GraspTask(composer.Task):
 
     def after_compile(self, physics, random_state):
         del random_state
-        hand_geoms = physics.bind(self._hand.collision_geoms).element_id
         self._geom_category = np.full(physics.model.ngeom, _OTHER, dtype=np.int8)
-        self._geom_category[hand_geoms] = _HAND
         self._geom_category[physics.bind(self._arena.table_geoms).element_id] = _TABLE
         self._object_geom_ids = self._objects.all_geom_ids(physics)
         self._touch_adr = _contiguous(physics.bind(self._hand.touch_sensors).adr)
+        self._contact_adr = _contiguous(physics.bind(self._contact_sensors).adr)
         self._hand_point_ids = np.asarray(physics.bind(self._hand.hand_point_sites).element_id)
         self._object_body_id = physics.bind(self._objects.body).element_id
         self._qpos_adr = _contiguous(physics.bind(self._hand.joints).qposadr)
@@ -260,8 +268,10 @@ class GraspTask(composer.Task):
         contact = physics.data.contact
         ncon = physics.data.ncon
         if ncon:
-            geoms = contact.geom[:ncon]
-            on_table = (self._contact_bits[geoms[:, 0], geoms[:, 1]] & _OBJECT_TABLE).astype(bool)
+            cats = self._geom_category[contact.geom[:ncon]]
+            on_table = ((cats[:, 0] == _OBJECT) & (cats[:, 1] == _TABLE)) | (
+                (cats[:, 0] == _TABLE) & (cats[:, 1] == _OBJECT)
+            )
             deepest = contact.dist[:ncon][on_table].min(initial=0.0)
             if deepest < -self._config.max_initial_penetration:
                 raise SimulationError(
@@ -329,7 +339,6 @@ class GraspTask(composer.Task):
         valid as long as this compilation's ``MjData`` (``after_compile`` takes them anew)."""
         data = physics.data.ptr
         body = self._object_body_id
-        self._mj_data = data  # its contact array changes length every step: read through ``data.contact``
         self._mj_ctrl = data.ctrl
         self._mj_sensordata = data.sensordata
         self._mj_site_xpos = data.site_xpos
@@ -341,18 +350,9 @@ class GraspTask(composer.Task):
     def _cache_active_object(self) -> None:
         self._object_name = self._objects.active_asset.name
         self._aff_local = self._objects.affordance_points_local()
-        # The contact bits of every geom pair: one table lookup per contact at each step.
-        self._contact_bits = _PAIR_BITS[self._geom_category[:, None], self._geom_category[None, :]]
 
     def _update_quantities(self, physics) -> None:
-        data = self._mj_data
-        ncon = data.ncon
-        if ncon:
-            geoms = data.contact.geom[:ncon]
-            seen = int(np.bitwise_or.reduce(self._contact_bits[geoms[:, 0], geoms[:, 1]]))
-        else:
-            seen = 0
-        hand_object, object_table, hand_table = bool(seen & _HAND_OBJECT), bool(seen & _OBJECT_TABLE), bool(seen & _HAND_TABLE)
+        hand_object, object_table, hand_table = (self._mj_sensordata[self._contact_adr] > 0.0).tolist()
         grasped = hand_object and not object_table
         touch = self._mj_sensordata[self._touch_adr] > self._config.touch_threshold
         xpos = self._mj_object_xpos.copy()
