@@ -497,8 +497,8 @@ OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "all": LIBRARY,
     "contactdb": CONTACTDB_OBJECTS,
     "others": OTHER_OBJECTS,
-    # The three objects the scripted oracle lifts at every yaw (README): graspable in this world with the
-    # paper's 1 kg mass, so a short run can succeed on them.
+    # The three objects the scripted oracle lifts most reliably (at 29 of 30 yaws, README): graspable in this
+    # world with the paper's 1 kg mass, so a short run can succeed on them.
     "quick": ("cup", "door_knob", "light_bulb"),
     "smoke": ("mug",),
 }
