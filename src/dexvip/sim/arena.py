@@ -33,8 +33,8 @@ class TableArena(composer.Arena):
         self._mjcf_root.size.memory = "64M"
         self._mjcf_root.visual.quality.shadowsize = 0
         self._mjcf_root.visual.quality.offsamples = 0
-        # Coarser spheres and capsules (MuJoCo: 28 slices x 16 stacks): the hand's ~50 capsules are most of the
-        # triangles the CPU rasteriser draws, and at 64x64 pixels the facets do not show (measured 1.7x frames/s).
+        # Coarser spheres and capsules (MuJoCo: 28 slices x 16 stacks): the hand's collision capsules are most of
+        # the triangles the CPU rasteriser draws, and at 64x64 pixels the facets do not show (measured 1.7x frames/s).
         self._mjcf_root.visual.quality.numslices = 12
         self._mjcf_root.visual.quality.numstacks = 6
         getattr(self._mjcf_root.visual, "global").offwidth = 640
@@ -56,8 +56,8 @@ class TableArena(composer.Arena):
             material=floor_material, contype=0, conaffinity=1,
         )
         self._table = self._mjcf_root.worldbody.add("body", name="table")
-        # 20 cm thick: a hand pressing an object into a thin top can push it past the box's mid-plane, where
-        # MuJoCo's contact normal flips and the object drops through (seen once with a 5 cm top in training).
+        # 20 cm thick: an object pressed into a box past its mid-plane is pushed out of the far side. A light
+        # bulb fell through the former 5 cm top once in a training run (at ~1M frames, the hand pressing down).
         self._table_top = self._table.add(
             "geom", name="table_top", type="box", size=(0.45, 0.45, 0.1), pos=(0, 0, -0.1),
             friction=table_friction, material=table_material,

@@ -85,9 +85,6 @@ class AdroitHand(composer.Entity):
             s for s in self._mjcf_root.find_all("sensor") if s.tag == "touch"
         )
         self._touch_sites = tuple(self._mjcf_root.find("site", s) for s in adroit_model.TOUCH_SITES)
-        self._collision_geoms = tuple(
-            g for g in self._mjcf_root.find_all("geom") if g.name is not None and g.name.startswith("C_")
-        )
 
     def _apply_physics(self, physics: HandPhysics) -> None:
         self._mjcf_root.default.geom.friction = physics.friction
@@ -133,10 +130,6 @@ class AdroitHand(composer.Entity):
     @property
     def hand_point_sites(self):
         return self._hand_point_sites
-
-    @property
-    def collision_geoms(self):
-        return self._collision_geoms
 
     @property
     def egocentric_camera(self):

@@ -295,12 +295,14 @@ class GraspTask(composer.Task):
 
     def _check_above_table(self) -> None:
         """An object below the table top within the table's footprint fell through it: its collision pieces
-        are broken (a thrown object lands on the floor, outside the footprint)."""
+        are broken, or the hand forced it through (a thrown object lands on the floor, outside the footprint).
+        The TorchRL env ends such an episode as diverged; scripted users (oracle, demonstrations) stop."""
         x, y, z = self._quantities.object_com.tolist()
         if z < -0.05 and abs(x) < 0.45 and abs(y) < 0.45:
             asset = self._objects.active_asset
             raise SimulationError(
-                f"object '{asset.name}' ({asset.source}) fell through the table: check its collision pieces"
+                f"object '{asset.name}' ({asset.source}) fell through the table: check its collision pieces "
+                "(or the hand pushed it through)"
             )
 
     def get_reward(self, physics):
