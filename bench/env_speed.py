@@ -9,7 +9,8 @@ contacts MuJoCo solves, depends on them):
   gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms), resets timed
   torchrl    the TorchRL ``GraspEnv`` of ``--worlds`` worlds in this process (frames/s), for reference
 then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
-Medians over blocks; ratios are medians of per-block ratios; the last line is ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
+Medians over blocks; the ratios are medians of per-block ratios. The last line is
+``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
     python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2] [hydra overrides of the world ...]
 """
@@ -40,42 +41,39 @@ def load_config(objects: str, visual: bool, extra: tuple[str, ...] = ()):
 
 def time_env(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
     """Steps/s of the composer env over ``episodes`` (object index, yaw rad), resets included."""
-    steps = len(actions) // len(episodes)
     start = time.perf_counter()
-    for k, (index, yaw) in enumerate(episodes):
+    for (index, yaw), episode_actions in zip(episodes, np.split(actions, len(episodes))):
         env.task.select_next_episode(index, yaw)
         env.reset()
-        for action in actions[k * steps : (k + 1) * steps]:
+        for action in episode_actions:
             env.step(action)
-    return steps * len(episodes) / (time.perf_counter() - start)
+    return len(actions) / (time.perf_counter() - start)
 
 
 def time_raw(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
     """Steps/s of bare ``mj_step(model, data, 5)`` on the env's model over the same episodes and actions
     (the env's reset places each object, untimed)."""
     model, data, task = env.physics.model.ptr, env.physics.data.ptr, env.task
-    steps = len(actions) // len(episodes)
     elapsed = 0.0
-    for k, (index, yaw) in enumerate(episodes):
+    for (index, yaw), episode_actions in zip(episodes, np.split(actions, len(episodes))):
         task.select_next_episode(index, yaw)
         env.reset()
         start = time.perf_counter()
-        for action in actions[k * steps : (k + 1) * steps]:
+        for action in episode_actions:
             data.ctrl[:] = task.ctrl_from_action(action)
             mujoco.mj_step(model, data, 5)
         elapsed += time.perf_counter() - start
-    return steps * len(episodes) / elapsed
+    return len(actions) / elapsed
 
 
 def time_gymnasium(env, actions: np.ndarray, episodes: int) -> float:
     """Steps/s of gymnasium-robotics' env over ``episodes`` episodes of equal length, resets included."""
-    steps = len(actions) // episodes
     start = time.perf_counter()
-    for k in range(episodes):
+    for k, episode_actions in enumerate(np.split(actions, episodes)):
         env.reset(seed=k)
-        for action in actions[k * steps : (k + 1) * steps]:
+        for action in episode_actions:
             env.step(action)
-    return steps * episodes / (time.perf_counter() - start)
+    return len(actions) / (time.perf_counter() - start)
 
 
 def time_torchrl(env, steps: int) -> float:
@@ -103,7 +101,7 @@ def main() -> None:
     import gymnasium_robotics  # noqa: F401  (registers the Adroit envs)
 
     from dexvip.envs.factory import make_base_env
-    from dexvip.sim.world import load_assets, make_world
+    from dexvip.sim.world import choice_name, load_assets, make_world
 
     cfg = load_config(args.objects, visual=False, extra=tuple(args.overrides))
     world = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
@@ -134,7 +132,7 @@ def main() -> None:
     solver = cfg.env.physics
     print(
         f"objects={args.objects} ({n_objects}), {args.blocks} blocks x {args.episodes} episodes x {episode_steps} steps, "
-        f"1 thread; solver: {getattr(solver.cone, 'value', solver.cone)} cones, impratio {solver.impratio}, "
+        f"1 thread; solver: {choice_name(solver.cone)} cones, impratio {solver.impratio}, "
         f"noslip {solver.noslip_iterations}"
     )
     print(f"{'world':<34}{'median steps/s':>16}{'min':>10}{'max':>10}")

@@ -47,9 +47,14 @@ def load_assets(objects_cfg, extra_scale: float = 1.0) -> tuple:
     )
 
 
+def choice_name(value) -> str:
+    """A config choice as a string: an enum member under the structured schema, a string in a bare node."""
+    return getattr(value, "value", value)
+
+
 def action_mode_name(env_cfg) -> str:
-    """``env.action_mode`` as a string: an enum member under the structured schema, a string in a bare node."""
-    return getattr(env_cfg.action_mode, "value", env_cfg.action_mode)
+    """``env.action_mode`` as a string."""
+    return choice_name(env_cfg.action_mode)
 
 
 def task_config(env_cfg, obs_cfg) -> TaskConfig:
@@ -88,7 +93,7 @@ def make_world(env_cfg, obs_cfg, assets: Sequence, seed: int | None, object_mass
         camera=EgocentricCameraSpec(tuple(env_cfg.camera_pos), env_cfg.camera_pitch_deg, env_cfg.camera_fovy_deg),
         table_friction=friction,
         solver=ContactSolver(
-            cone=getattr(physics.cone, "value", physics.cone),
+            cone=choice_name(physics.cone),
             impratio=physics.impratio,
             noslip_iterations=physics.noslip_iterations,
         ),
