@@ -5,13 +5,67 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import dm_env
+import mujoco
+import numpy as np
 from dm_control import composer
 from dm_control.composer import environment as composer_environment
+from dm_control.composer.observation import updater as composer_updater
 
 from dexvip.sim.arena import ContactSolver
 from dexvip.sim.hand import EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics
 from dexvip.sim.task import GraspTask, StepQuantities, TaskConfig
+
+
+class LatestValueUpdater(composer_updater.Updater):
+    """Composer's observation ``Updater`` with a direct path for observables on composer's default schedule.
+
+    When every enabled observable is updated at every physics step with no delay, a buffer of one and no
+    aggregator (and buffers strip their singleton dimension, observables are not nested), composer's
+    observation at a control step is each observable's value at the last substep. Composer gets there through
+    per-observable schedules and deques (``prepare_for_next_control_step`` plans an update, ``update`` pops it
+    and inserts a copy, ``get_observation`` reads a copy: ~15 us of Python per control step for seven
+    observables); this evaluates each observable once, at that substep, and hands out that copy. Any other
+    schedule runs composer's own code (``direct`` is then False).
+    """
+
+    def reset(self, physics, random_state):
+        super().reset(physics, random_state)
+        enabled = list(self._enabled_list)
+        self.direct = (
+            not self._is_nested
+            and self._strip_singleton_buffer_dim
+            and all(
+                e.update_interval == composer_updater.DEFAULT_UPDATE_INTERVAL
+                and e.delay == composer_updater.DEFAULT_DELAY
+                and e.buffer_size == 1
+                and e.observable.aggregator is None
+                for e in enabled
+            )
+        )
+        if self.direct:
+            self._callables = [(name, e.observation_callable) for name, e in self._enabled_structure.items()]
+            self._latest = super().get_observation()  # what composer inserted at reset
+            self._due = None
+
+    def prepare_for_next_control_step(self):
+        if not self.direct:
+            return super().prepare_for_next_control_step()
+        self._due = self._step_counter + self._physics_steps_per_control_step
+        return None
+
+    def update(self):
+        if not self.direct:
+            return super().update()
+        self._step_counter += 1
+        if self._step_counter == self._due:
+            self._latest = {name: np.array(value()) for name, value in self._callables}
+        return None
+
+    def get_observation(self):
+        if not self.direct:
+            return super().get_observation()
+        return dict(self._latest)
 
 
 class GraspEnvironment(composer.Environment):
@@ -20,8 +74,13 @@ class GraspEnvironment(composer.Environment):
     Composer calls ``physics.step()`` once per substep so that substep hooks can run in between; with 5
     substeps per control step that Python round trip costs about a third of the step. When no entity and
     not the task define a substep hook (``GraspTask`` defines none: its per-step work runs once per control
-    step), nothing runs in between, so the substeps are taken in one ``physics.step(n)``. Everything else
-    (hooks, observation schedule, time limit, divergence handling) is composer's.
+    step), nothing runs in between, so the substeps are taken in one go. Everything else (hooks, observation
+    schedule, time limit, divergence handling) is composer's.
+
+    The substeps are dm_control's "legacy" step (``mj_step2``, ``mj_step`` of the rest, ``mj_step1``, so that
+    positions, contacts and sensors match the new state when ``after_step`` reads them) called on MuJoCo
+    directly, with MuJoCo's warning counters compared before and after: ``Physics.step`` does the same inside
+    a context manager whose Python cost is about 5% of a step.
     """
 
     def __init__(self, *args, **kwargs):
@@ -29,11 +88,16 @@ class GraspEnvironment(composer.Environment):
         # Composer compiles in __init__ and again at the first reset; the task changes nothing in the MJCF
         # per episode (``initialize_episode_mjcf`` is a no-op), so the first compilation serves.
         self._mjcf_never_compiled = False
-        self._substep_hooks = self._has_substep_hooks()
+        self._composer_step = self._needs_composer_step()
+
+    def _recompile_physics(self):
+        super()._recompile_physics()
+        self._mj_model, self._mj_data = self._physics.model.ptr, self._physics.data.ptr
+        self._warning_counts = self._mj_data.warning.number  # a view: MuJoCo's counters, one per warning kind
 
     def add_extra_hook(self, hook_name, hook_callable):
         super().add_extra_hook(hook_name, hook_callable)
-        self._substep_hooks = self._has_substep_hooks()
+        self._composer_step = self._needs_composer_step()
 
     def set_time_limit_steps(self, control_steps: int) -> None:
         """End episodes after ``control_steps`` control steps instead of the task's ``episode_steps``.
@@ -44,45 +108,56 @@ class GraspEnvironment(composer.Environment):
         """
         self._time_limit = (control_steps - 0.5) * self.control_timestep()
 
-    def _has_substep_hooks(self) -> bool:
+    def _needs_composer_step(self) -> bool:
+        """Substep hooks run between substeps, and RK4 needs no legacy split: composer steps then."""
         hooks = (self._hooks._before_substep, self._hooks._after_substep)  # noqa: SLF001 - composer internals
         task_hooks = (self._task.before_substep, self._task.after_substep)
-        return any(h.entity_hooks or h.extra_hooks for h in hooks) or not all(
-            composer_environment._callable_is_trivial(h) for h in task_hooks  # noqa: SLF001
+        rk4 = self._mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        return (
+            rk4
+            or any(h.entity_hooks or h.extra_hooks for h in hooks)
+            or not all(composer_environment._callable_is_trivial(h) for h in task_hooks)  # noqa: SLF001
         )
 
-    def _advance_observation_schedule(self) -> None:
-        """Move the observation schedule (counted in physics steps) past the substeps taken at once.
+    def _step_physics(self) -> None:
+        """Advance all substeps of a control step; ``PhysicsError`` naming MuJoCo's new warnings, as
+        ``Physics.step`` raises it."""
+        model, data, counts = self._mj_model, self._mj_data, self._warning_counts
+        before = counts.copy()
+        mujoco.mj_step2(model, data)
+        if self._n_sub_steps > 1:
+            mujoco.mj_step(model, data, self._n_sub_steps - 1)
+        mujoco.mj_step1(model, data)
+        if (counts != before).any():
+            names = np.compress(counts > before, list(mujoco.mjtWarning.__members__))
+            raise composer_environment.control.PhysicsError(
+                f"Physics state is invalid. Warning(s) raised: {', '.join(names)}"
+            )
 
-        With default update intervals and single-entry buffers composer only schedules an update at the last
-        substep, so the counter can jump; any other schedule is walked step by step as composer does.
-        """
-        updater = self._observation_updater
-        pending = self._n_sub_steps - 1
-        next_due = min(
-            (e.update_schedule[0][0] for e in updater._enabled_list if e.update_schedule),  # noqa: SLF001
-            default=None,
+    def _make_observation_updater(self):
+        return LatestValueUpdater(
+            self._task.observables,
+            self._task.physics_steps_per_control_step,
+            self._strip_singleton_obs_buffer_dim,
+            self._delayed_observation_padding == composer_environment.ObservationPadding.INITIAL_VALUE,
         )
-        if next_due is None or next_due > updater._step_counter + pending:  # noqa: SLF001
-            updater._step_counter += pending  # noqa: SLF001
-        else:
-            for _ in range(pending):
-                updater.update()
 
     def step(self, action):
-        if self._reset_next_step or self._substep_hooks:
+        # Observables on another schedule than composer's default may be due between substeps.
+        if self._reset_next_step or self._composer_step or not self._observation_updater.direct:
             return super().step(action)
         self._hooks.before_step(self._physics_proxy, action, self._random_state)
         self._observation_updater.prepare_for_next_control_step()
         try:
-            self._physics.step(self._n_sub_steps)
+            self._step_physics()
             divergent = False
         except composer_environment.control.PhysicsError as error:
             if self._raise_exception_on_physics_error:
                 raise
             composer_environment.logging.warning(error)
             divergent = True
-        self._advance_observation_schedule()
+        for _ in range(self._n_sub_steps - 1):
+            self._observation_updater.update()  # composer's count of physics steps; nothing is due yet
         self._hooks.after_step(self._physics_proxy, self._random_state)
         self._observation_updater.update()
         if divergent:

@@ -70,6 +70,17 @@ def _inertia_of(pieces: Sequence[np.ndarray], mass: float) -> _Inertia:
     return _Inertia(mass=mass, com=com, principal=np.maximum(principal, 1e-7), quat=quat)
 
 
+@dataclasses.dataclass(frozen=True)
+class _CompiledIds:
+    """MuJoCo ids of the set's elements in one compilation."""
+
+    model: mujoco.MjModel  # the compilation they belong to
+    geoms: list[np.ndarray]  # per object
+    all_geoms: np.ndarray
+    shape_bodies: np.ndarray  # per object
+    body: int  # the free body
+
+
 class ObjectSet(composer.Entity):
     """One rigid free body that can take the shape of any object of a set (see module docstring).
 
@@ -115,6 +126,7 @@ class ObjectSet(composer.Entity):
         )
         self._affordance_points = tuple(np.asarray(a.affordance_points, dtype=np.float64) for a in self._assets)
         self._active = 0
+        self._ids: _CompiledIds | None = None
 
     @property
     def mjcf_model(self):
@@ -149,12 +161,25 @@ class ObjectSet(composer.Entity):
         return self._inertias[self._active].com
 
     def geom_ids(self, physics, index: int | None = None) -> np.ndarray:
-        """MuJoCo geom ids of one object of the set (default: the active one)."""
-        k = self._active if index is None else index
-        return np.asarray(physics.bind(self._geoms[k]).element_id)
+        """MuJoCo geom ids of one object of the set (default: the active one), in ``physics``' compilation."""
+        return self._compiled_ids(physics).geoms[self._active if index is None else index]
 
     def all_geom_ids(self, physics) -> np.ndarray:
-        return np.concatenate([self.geom_ids(physics, k) for k in range(len(self._assets))])
+        return self._compiled_ids(physics).all_geoms
+
+    def _compiled_ids(self, physics) -> _CompiledIds:
+        """The set's MuJoCo ids in ``physics``' compilation, looked up once per compilation (``bind`` per
+        object at every reset cost more than the rest of the reset)."""
+        if self._ids is None or self._ids.model is not physics.model.ptr:
+            geoms = [np.asarray(physics.bind(g).element_id) for g in self._geoms]
+            self._ids = _CompiledIds(
+                model=physics.model.ptr,
+                geoms=geoms,
+                all_geoms=np.concatenate(geoms),
+                shape_bodies=np.asarray(physics.bind(self._shape_bodies).element_id),
+                body=int(physics.bind(self._body).element_id),
+            )
+        return self._ids
 
     def after_compile(self, physics, random_state):
         del random_state
@@ -172,22 +197,21 @@ class ObjectSet(composer.Entity):
         """Make object ``index`` of the set the simulated one (collisions, drawing, mass and inertia)."""
         if not 0 <= index < len(self._assets):
             raise IndexError(f"object index {index} outside the set of {len(self._assets)}")
-        model = physics.model
-        for k in range(len(self._assets)):
-            ids = self.geom_ids(physics, k)
-            on = int(k == index)
-            model.geom_contype[ids] = on
-            model.geom_conaffinity[ids] = on
-            model.geom_group[ids] = VISIBLE_GROUP if on else HIDDEN_GROUP
-            shape_body = physics.bind(self._shape_bodies[k]).element_id
-            model.body_contype[shape_body] = on
-            model.body_conaffinity[shape_body] = on
+        model, ids = physics.model, self._compiled_ids(physics)
+        active = ids.geoms[index]
+        for flags, off, on in (
+            (model.geom_contype, 0, 1), (model.geom_conaffinity, 0, 1), (model.geom_group, HIDDEN_GROUP, VISIBLE_GROUP)
+        ):
+            flags[ids.all_geoms] = off
+            flags[active] = on
+        for flags in (model.body_contype, model.body_conaffinity):
+            flags[ids.shape_bodies] = 0
+            flags[ids.shape_bodies[index]] = 1
         inertia = self._inertias[index]
-        body_id = physics.bind(self._body).element_id
-        model.body_mass[body_id] = inertia.mass
-        model.body_ipos[body_id] = inertia.com
-        model.body_iquat[body_id] = inertia.quat
-        model.body_inertia[body_id] = inertia.principal
+        model.body_mass[ids.body] = inertia.mass
+        model.body_ipos[ids.body] = inertia.com
+        model.body_iquat[ids.body] = inertia.quat
+        model.body_inertia[ids.body] = inertia.principal
         # Constants derived from inertia (invweight0 for constraint softness, subtree masses) follow the object.
         mujoco.mj_setConst(model.ptr, physics.data.ptr)
         self._active = index
