@@ -12,7 +12,7 @@ then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
 Medians over blocks; the ratios are medians of per-block ratios. The last line is
 ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
-    python bench/env_speed.py [--objects all] [--blocks 7] [--episodes 2] [hydra overrides of the world ...]
+    python bench/env_speed.py [--objects all] [--blocks 15] [--episodes 2] [hydra overrides of the world ...]
 """
 
 from __future__ import annotations
@@ -90,7 +90,7 @@ def time_torchrl(env, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects", default="all", help="object set of conf/objects (default: all 27)")
-    parser.add_argument("--blocks", type=int, default=7)
+    parser.add_argument("--blocks", type=int, default=15)
     parser.add_argument("--episodes", type=int, default=2, help="episodes (of env.episode_steps) per block")
     parser.add_argument("--worlds", type=int, default=8, help="worlds of the TorchRL row")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the world, e.g. env.physics.cone=elliptic")
@@ -150,6 +150,9 @@ def main() -> None:
     # machine's speed drifts between blocks more than the rows differ within one.
     env_raw = float(np.median(np.array(rows["env"]) / np.array(rows["mj_step"])))
     env_gym = float(np.median(np.array(rows["env"]) / np.array(rows["gymnasium"])))
+    # The physics alone against gymnasium's whole step: the ceiling of env/gymnasium under this solver.
+    raw_gym = float(np.median(np.array(rows["mj_step"]) / np.array(rows["gymnasium"])))
+    print(f"(raw mj_step/gymnasium={raw_gym:.2f}: the most env/gymnasium can be with these contacts and solver)")
     print(f"env/mj_step={env_raw:.2f} env/gymnasium={env_gym:.2f} vision_steps_per_s={medians['vision']:.0f}")
 
 

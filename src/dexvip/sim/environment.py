@@ -123,13 +123,13 @@ class GraspEnvironment(composer.Environment):
         """Advance all substeps of a control step; ``PhysicsError`` naming MuJoCo's new warnings, as
         ``Physics.step`` raises it."""
         model, data, counts = self._mj_model, self._mj_data, self._warning_counts
-        before = counts.copy()
+        before = counts.tobytes()  # bytes compare in C; numpy's any() costs more than the check needs
         mujoco.mj_step2(model, data)
         if self._n_sub_steps > 1:
             mujoco.mj_step(model, data, self._n_sub_steps - 1)
         mujoco.mj_step1(model, data)
-        if (counts != before).any():
-            names = np.compress(counts > before, list(mujoco.mjtWarning.__members__))
+        if counts.tobytes() != before:
+            names = np.compress(counts > np.frombuffer(before, counts.dtype), list(mujoco.mjtWarning.__members__))
             raise composer_environment.control.PhysicsError(
                 f"Physics state is invalid. Warning(s) raised: {', '.join(names)}"
             )
