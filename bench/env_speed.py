@@ -4,12 +4,14 @@ One process, single-threaded. Interleaved blocks of whole episodes, the same uni
 [-1, 1]^30 for all, and for the two dexvip rows the same objects and yaws (the trajectory, and so the
 contacts MuJoCo solves, depends on them):
   env        the composer GraspEnvironment with state observations and every per-step quantity, resets timed
-  mj_step    ``mujoco.mj_step(model, data, 5)`` on the env's own compiled model, ctrl from the same mapping,
-             each episode's object placed by an (untimed) env reset
+  mj_step    ``mujoco.mj_step(model, data, 5)`` on the env's own compiled model, with the actuator targets the
+             env's action mapping gives, each episode's object placed by an (untimed) env reset: it replays the
+             env row's trajectories exactly (checked at every episode's end, printed)
   gymnasium  gymnasium-robotics ``AdroitHandRelocate-v1`` (same 5 substeps of 2 ms), resets timed
   torchrl    the TorchRL ``GraspEnv`` of ``--worlds`` worlds in this process (frames/s), for reference
 then the vision world (64x64 RGB-D + affordance map, one render per step) alone.
-Medians over blocks; the ratios are medians of per-block ratios. The last line is
+Actions map onto the actuators' ranges (``env.action_mode=absolute``, as in gymnasium-robotics) unless an
+override says otherwise. Medians over blocks; the ratios are medians of per-block ratios. The last line is
 ``env/mj_step=<r> env/gymnasium=<r> vision_steps_per_s=<n>``.
 
     python bench/env_speed.py [--objects all] [--blocks 15] [--episodes 2] [hydra overrides of the world ...]
@@ -34,36 +36,45 @@ from dexvip.config import register_configs
 
 def load_config(objects: str, visual: bool, extra: tuple[str, ...] = ()):
     register_configs()
-    overrides = [f"objects={objects}", f"obs={'visual' if visual else 'state'}", "reward=aff", *extra]
+    # The world's own action mapping (the issue's, the paper's and gymnasium-robotics'): an action sets each
+    # actuator's target across its range. The quickstart's relative mapping: env.action_mode=relative.
+    overrides = [f"objects={objects}", f"obs={'visual' if visual else 'state'}", "reward=aff", "env.action_mode=absolute"]
+    overrides += extra
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         return compose("config", overrides=overrides)
 
 
-def time_env(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
-    """Steps/s of the composer env over ``episodes`` (object index, yaw rad), resets included."""
+def time_env(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> tuple[float, list[np.ndarray]]:
+    """Steps/s of the composer env over ``episodes`` (object index, yaw rad), resets included, and each
+    episode's final joint positions."""
+    final = []
     start = time.perf_counter()
     for (index, yaw), episode_actions in zip(episodes, np.split(actions, len(episodes))):
         env.task.select_next_episode(index, yaw)
         env.reset()
         for action in episode_actions:
             env.step(action)
-    return len(actions) / (time.perf_counter() - start)
+        final.append(env.physics.data.qpos.copy())
+    return len(actions) / (time.perf_counter() - start), final
 
 
-def time_raw(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> float:
-    """Steps/s of bare ``mj_step(model, data, 5)`` on the env's model over the same episodes and actions
-    (the env's reset places each object, untimed)."""
+def time_raw(env, actions: np.ndarray, episodes: list[tuple[int, float]]) -> tuple[float, list[np.ndarray]]:
+    """Steps/s of bare ``mj_step(model, data, 5)`` on the env's model over the same episodes, with the
+    actuator targets the env's action mapping gives the same actions (computed before timing; the env's reset
+    places each object, untimed), and each episode's final joint positions."""
     model, data, task = env.physics.model.ptr, env.physics.data.ptr, env.task
-    elapsed = 0.0
+    elapsed, final = 0.0, []
     for (index, yaw), episode_actions in zip(episodes, np.split(actions, len(episodes))):
         task.select_next_episode(index, yaw)
         env.reset()
+        ctrls = task.ctrl_targets(episode_actions)
         start = time.perf_counter()
-        for action in episode_actions:
-            data.ctrl[:] = task.ctrl_from_action(action)
+        for ctrl in ctrls:
+            data.ctrl[:] = ctrl
             mujoco.mj_step(model, data, 5)
         elapsed += time.perf_counter() - start
-    return len(actions) / elapsed
+        final.append(data.qpos.copy())
+    return len(actions) / elapsed, final
 
 
 def time_gymnasium(env, actions: np.ndarray, episodes: int) -> float:
@@ -112,11 +123,16 @@ def main() -> None:
     episode_steps = cfg.env.episode_steps
     n_objects = len(world.task.objects.names)
     low, high = np.deg2rad(cfg.env.yaw_range_deg)
+    replayed = True
     for _ in range(args.blocks):
         episodes = [(int(rng.integers(n_objects)), float(rng.uniform(low, high))) for _ in range(args.episodes)]
         actions = rng.uniform(-1.0, 1.0, size=(args.episodes * episode_steps, 30))
-        rows["env"].append(time_env(world, actions, episodes))
-        rows["mj_step"].append(time_raw(world, actions, episodes))
+        env_rate, env_final = time_env(world, actions, episodes)
+        raw_rate, raw_final = time_raw(world, actions, episodes)
+        # Both rows must have simulated the same motion, or their costs are not comparable.
+        replayed &= all(np.array_equal(a, b) for a, b in zip(env_final, raw_final))
+        rows["env"].append(env_rate)
+        rows["mj_step"].append(raw_rate)
         rows["gymnasium"].append(time_gymnasium(relocate, actions.astype(np.float32), args.episodes))
         rows["torchrl"].append(time_torchrl(torchrl_env, max(1, len(actions) // args.worlds)))
 
@@ -125,7 +141,7 @@ def main() -> None:
     vision = []
     for _ in range(max(3, args.blocks // 2)):
         episodes = [(int(rng.integers(n_objects)), float(rng.uniform(low, high)))]
-        vision.append(time_env(vision_world, rng.uniform(-1.0, 1.0, size=(episode_steps, 30)), episodes))
+        vision.append(time_env(vision_world, rng.uniform(-1.0, 1.0, size=(episode_steps, 30)), episodes)[0])
 
     medians = {name: float(np.median(values)) for name, values in rows.items()}
     medians["vision"] = float(np.median(vision))
@@ -135,6 +151,7 @@ def main() -> None:
         f"1 thread; solver: {choice_name(solver.cone)} cones, impratio {solver.impratio}, "
         f"noslip {solver.noslip_iterations}"
     )
+    print(f"actions: {choice_name(cfg.env.action_mode)}; raw row replayed the env's trajectories: {replayed}")
     print(f"{'world':<34}{'median steps/s':>16}{'min':>10}{'max':>10}")
     labels = {
         "env": "dexvip composer env (state)",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import types
 
+import mujoco
 import numpy as np
 import pytest
 from dm_control import composer
@@ -76,3 +77,22 @@ def test_a_physics_warning_ends_the_episode_as_divergent(cfg):
     world.physics.data.qvel[:] = 1e12  # MuJoCo flags the state (mjWARN_BADQACC or BADQVEL) and resets it
     timestep = world.step(np.zeros(30))
     assert timestep.last() and timestep.discount == 0.0 and timestep.reward == 0.0
+
+
+@pytest.mark.parametrize("mode", ["absolute", "relative"])
+def test_ctrl_targets_replay_an_episode_on_bare_mujoco(mode):
+    cfg = compose_config("objects=smoke", f"env.action_mode={mode}")
+    world = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    model, data = world.physics.model.ptr, world.physics.data.ptr
+    actions = np.random.default_rng(1).uniform(-1, 1, size=(40, 30))
+    world.task.select_next_episode(0, 0.4)
+    world.reset()
+    for action in actions:
+        world.step(action)
+    stepped_by_env = data.qpos.copy()
+    world.task.select_next_episode(0, 0.4)
+    world.reset()
+    for ctrl in world.task.ctrl_targets(actions):
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, 5)
+    np.testing.assert_array_equal(data.qpos, stepped_by_env)

@@ -229,7 +229,7 @@ class GraspTask(composer.Task):
         self._cache_active_object()
         self._episode_yaw = 0.0
         self._start_com_height = float(physics.data.xipos[self._object_body_id, 2])
-        self._ctrl_target = np.clip(self._initial_pose, self._ctrl_low, self._ctrl_high)
+        self._ctrl_target = self._initial_ctrl_target()
         self._update_quantities(physics)
 
     def action_spec(self, physics):
@@ -253,7 +253,7 @@ class GraspTask(composer.Task):
         self._cache_active_object()
         physics.data.qpos[self._qpos_adr] = self._initial_pose
         physics.data.qvel[self._qvel_adr] = 0.0
-        self._ctrl_target = np.clip(self._initial_pose, self._ctrl_low, self._ctrl_high)
+        self._ctrl_target = self._initial_ctrl_target()
         physics.data.ctrl[self._actuator_ids] = self._ctrl_target
         x, y = self._config.object_position
         quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
@@ -281,12 +281,27 @@ class GraspTask(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        if self._relative_step is None:
-            self._ctrl_target = self.ctrl_from_action(action)
-        else:
-            step = _unit_clip(action) * self._relative_step
-            self._ctrl_target = np.minimum(np.maximum(self._ctrl_target + step, self._ctrl_low), self._ctrl_high)
+        self._ctrl_target = self._next_ctrl_target(self._ctrl_target, action)
         self._mj_ctrl[self._actuator_ids] = self._ctrl_target
+
+    def _next_ctrl_target(self, current: np.ndarray, action: np.ndarray) -> np.ndarray:
+        if self._relative_step is None:
+            return self.ctrl_from_action(action)
+        step = _unit_clip(action) * self._relative_step
+        return np.minimum(np.maximum(current + step, self._ctrl_low), self._ctrl_high)
+
+    def _initial_ctrl_target(self) -> np.ndarray:
+        return np.clip(self._initial_pose, self._ctrl_low, self._ctrl_high)
+
+    def ctrl_targets(self, actions: np.ndarray) -> np.ndarray:
+        """The actuator targets (rad or m), in actuator order, that ``actions`` (T, 30) set at successive
+        control steps of an episode from its start, under ``action_mode``: to replay an episode's controls
+        on bare MuJoCo (the speed benchmark's raw row)."""
+        targets = np.empty((len(actions), len(self._ctrl_low)))
+        target = self._initial_ctrl_target()
+        for t, action in enumerate(actions):
+            target = targets[t] = self._next_ctrl_target(target, action)
+        return targets
 
     def after_step(self, physics, random_state):
         del random_state
