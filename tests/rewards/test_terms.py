@@ -31,10 +31,12 @@ def quantities(**changes) -> StepQuantities:
         object_name="mug", grasped=False, lifted=False, hand_object_contact=False, object_table_contact=True,
         hand_table_contact=False, touch=np.zeros(21, bool), touch_fraction=0.0,
         hand_points=RNG.uniform(-0.1, 0.1, (10, 3)), aff_points=RNG.uniform(-0.1, 0.1, (20, 3)),
-        hand_aff_dist=np.zeros((10, 20)), object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]),
+        object_pos=np.zeros(3), object_quat=np.array([1.0, 0, 0, 0]),
         object_com=np.zeros(3), object_lift=0.0, joint_pos=TARGET.copy(), joint_vel=np.zeros(30),
     )
     base.update(changes)
+    # As the world computes them: the pairwise hand–affordance distances of these points.
+    base.setdefault("hand_aff_dist", np.linalg.norm(base["hand_points"][:, None] - base["aff_points"], axis=-1))
     return StepQuantities(**base)
 
 

@@ -17,6 +17,7 @@ of episodes ends that episode, not the training run.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,6 +34,12 @@ log = logging.getLogger(__name__)
 STATE_KEYS = ("joint_pos", "joint_vel", "touch", "hand_points", "aff_points", "hand_aff_dist", "ctrl_target")
 VISUAL_KEYS = ("rgb", "depth", "aff_map")
 FLAG_KEYS = ("grasped", "lifted", "diverged")
+
+
+def _state_is_finite(observation: dict) -> bool:
+    """Whether every state observation is finite, by one sum per key: a NaN or inf anywhere makes the sum
+    non-finite, and the world's values (m, rad, N) are far from float64 overflow."""
+    return math.isfinite(sum(observation[key].sum() for key in STATE_KEYS))
 
 
 class GraspEnv(EnvBase):
@@ -105,7 +112,9 @@ class GraspEnv(EnvBase):
         for key in keys:
             stacked = np.stack([obs[key] for obs in last])
             if key != "rgb":
-                stacked = np.nan_to_num(stacked.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+                stacked = stacked.astype(np.float32)
+                if not np.isfinite(stacked.sum()):  # a diverged world's last observation
+                    np.nan_to_num(stacked, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
             out[key] = torch.from_numpy(stacked)
         quantities = [t.quantities for t in self._tasks]
         diverged = self._diverged
@@ -164,7 +173,7 @@ class GraspEnv(EnvBase):
             diverged = (
                 timestep is None
                 or bool(timestep.last() and timestep.discount == 0.0)
-                or not all(np.isfinite(observation[key]).all() for key in STATE_KEYS)
+                or not _state_is_finite(observation)
             )
             if diverged:
                 self._last_terms[i] = 0.0

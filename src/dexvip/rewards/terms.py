@@ -11,6 +11,7 @@ import dataclasses
 from collections.abc import Callable, Mapping
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from dexvip.sim import adroit_model
 from dexvip.sim.task import StepQuantities
@@ -30,12 +31,16 @@ def chamfer_distance(a: np.ndarray, b: np.ndarray, cap: float | None = None) -> 
     """Supp. Eq. 2: sum over ``a`` of the squared distance to the nearest point of ``b``, plus the same from
     ``b`` to ``a`` (m^2). ``a`` (M, 3), ``b`` (N, 3). With ``cap`` (m), each nearest distance counts at most
     ``cap``."""
-    offsets = a[:, None, :] - b[None, :, :]
-    squared = np.einsum("ijk,ijk->ij", offsets, offsets)
-    nearest = np.concatenate([squared.min(axis=1), squared.min(axis=0)])
+    return chamfer_from_distances(cdist(a, b), cap)
+
+
+def chamfer_from_distances(distances: np.ndarray, cap: float | None = None) -> float:
+    """``chamfer_distance`` of two point sets from their (M, N) pairwise distances (m): the world computes
+    the hand–affordance distances at every step already."""
+    nearest = np.concatenate([distances.min(axis=1), distances.min(axis=0)])
     if cap is not None:
-        nearest = np.minimum(nearest, cap * cap)
-    return float(nearest.sum())
+        nearest = np.minimum(nearest, cap)
+    return float(np.dot(nearest, nearest))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,7 +68,7 @@ class AffordanceReward:
     name: str = "aff"
 
     def __call__(self, q: StepQuantities) -> float:
-        distance = chamfer_distance(q.hand_points, q.aff_points, self.distance_cap)
+        distance = chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
         return 0.0 if distance < self.threshold else -distance
 
 
