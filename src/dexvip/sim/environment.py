@@ -32,7 +32,6 @@ class LatestValueUpdater(composer_updater.Updater):
 
     def reset(self, physics, random_state):
         super().reset(physics, random_state)
-        enabled = list(self._enabled_list)
         self.direct = (
             not self._is_nested
             and self._strip_singleton_buffer_dim
@@ -41,7 +40,7 @@ class LatestValueUpdater(composer_updater.Updater):
                 and e.delay == composer_updater.DEFAULT_DELAY
                 and e.buffer_size == 1
                 and e.observable.aggregator is None
-                for e in enabled
+                for e in self._enabled_list
             )
         )
         if self.direct:
@@ -110,7 +109,8 @@ class GraspEnvironment(composer.Environment):
         self._time_limit = (control_steps - 0.5) * self.control_timestep()
 
     def _needs_composer_step(self) -> bool:
-        """Substep hooks run between substeps, and RK4 needs no legacy split: composer steps then."""
+        """Composer's own step when hooks must run between substeps, or under RK4 (which dm_control steps
+        without the legacy split ``_step_physics`` reproduces)."""
         hooks = (self._hooks._before_substep, self._hooks._after_substep)  # noqa: SLF001 - composer internals
         task_hooks = (self._task.before_substep, self._task.after_substep)
         rk4 = self._mj_model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
