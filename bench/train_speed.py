@@ -1,89 +1,258 @@
-"""Training-loop speed (issue #3): frames/s of the whole PPO loop against collection alone, and 2 workers
-against 1, in one run on this machine.
+"""Speed of the whole training loop: frames/s of ``python -m dexvip.train``'s loop against the bare physics.
 
-  collect    the collector alone (same env, same policy), no update
-  train      collection + PPO updates (4 epochs), what ``python -m dexvip.train`` does
-for ``--workers 1`` and ``--workers 2`` (each with ``--worlds`` worlds per worker; the PPO update on
-``--update-threads`` threads, 2 by default: the collector waits for it), ``obs=state``, the quickstart's settings.
-The last line is ``train/collect=<r> workers2/workers1=<r>`` (training loop frames/s ratios).
+Rows, measured in interleaved blocks (each row once per block, in rotating order; medians over blocks):
+  train     frames/s of ``Trainer.train`` (collection, PPO update, metrics and logger, a checkpoint every
+            ``--checkpoint-every`` batches) from the end of its first batch to the end of its last, in a fresh
+            process, starting from the policy of ``--policy`` (a training checkpoint whose hand grasps, so that
+            the contact-heavy phase of training is in the figure) with its normaliser statistics
+  collect   the same run's frames/s of collection alone (the loop's own timing of each batch's collection)
+  physics   raw ``mujoco.mj_step(model, data, 5)`` on the same model, replaying the actuator targets of one
+            batch of the same policy on the run's worlds (20 in the quickstart), split over 2 threads (one per
+            core: MuJoCo releases the GIL); each replay is checked to end in the recorded final state
+With ``--baseline-src DIR`` (another checkout's ``src``, e.g. of the previous commit) a ``baseline`` train row
+runs that code in the same blocks, for an A/B of the loop. ``--scaling worlds|workers|objects`` replaces the
+rows by the scaling series of the benchmark docs (worlds per process, collector processes, 3 vs 27 objects).
+The quickstart's settings unless overrides say otherwise. The last line is
+``train_frames_per_s=<n> collect_frames_per_s=<n> physics_steps_per_s=<n>``.
 
-    python bench/train_speed.py [--worlds 10] [--batches 4] [--update-threads 2]
+    python bench/train_speed.py --policy assets/policies/quickstart_seed0.pt [--blocks 3] [--batches 8]
+        [--baseline-src ../old/src] [--scaling worlds] [hydra overrides ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import torch
-from hydra import compose, initialize_config_dir
+import numpy as np
 
-from dexvip import paths
-from dexvip.config import register_configs
+REPO = Path(__file__).resolve().parents[1]
+EPISODE_STEPS = 200
+SCALING = {
+    "worlds": [
+        (f"{w} worlds x 2 processes", [f"collector.worlds_per_worker={w}", f"collector.frames_per_batch={w * 2 * EPISODE_STEPS}"])
+        for w in (1, 5, 10, 20, 40)
+    ],
+    "workers": [
+        ("1 process x 20 worlds", ["collector.workers=1", "collector.worlds_per_worker=20"]),
+        ("1 process x 20 worlds, 2 physics threads", ["collector.workers=1", "collector.worlds_per_worker=20", "collector.physics_threads=2"]),
+        ("2 processes x 10 worlds", ["collector.workers=2", "collector.worlds_per_worker=10"]),
+    ],
+    "objects": [("3 objects (quick)", ["objects=quick"]), ("27 objects (all)", ["objects=all"])],
+}
 
 
-def config(workers: int, worlds: int, update_threads: int):
+def compose(overrides: list[str]):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    from dexvip import paths
+    from dexvip.config import register_configs
+
     register_configs()
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
-        return compose(
-            "config",
-            overrides=[
-                "experiment=quickstart", f"collector.workers={workers}", f"collector.worlds_per_worker={worlds}",
-                f"collector.frames_per_batch={workers * worlds * 200}", f"collector.update_threads={update_threads}",
-            ],
-        )
+        return hydra_compose("config", overrides=["experiment=quickstart", *overrides])
 
 
-def measure(workers: int, worlds: int, batches: int, update_threads: int) -> tuple[float, float]:
+def load_policy(actor, critic, path: Path) -> dict:
+    """Load a training checkpoint's actor and critic into ``actor`` and ``critic`` (the critic's value head:
+    its encoder is the actor's) and return its normaliser state. Reads the PPO loss's state dict by the
+    actor's and the critic head's own keys, which every version of the loss shares."""
+    import torch
+
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    loss = state["loss"]
+    actor_prefix, critic_prefix = "actor_network_params.", "critic_network_params."
+    actor.load_state_dict({k[len(actor_prefix):]: v for k, v in loss.items() if k.startswith(actor_prefix)})
+    head = critic.module[-1]
+    # The value head's keys, whether the loss held the whole critic (head under "module.1.") or the head alone.
+    critic_state = {
+        k[len(critic_prefix):].removeprefix("module.1."): v for k, v in loss.items() if k.startswith(critic_prefix)
+    }
+    head.load_state_dict({k: v for k, v in critic_state.items() if k in head.state_dict()})
+    return state["env_transform"]
+
+
+def measure_train(policy: Path | None, batches: int, checkpoint_every: int, overrides: list[str]) -> dict:
+    """One run of ``Trainer.train`` of ``batches`` batches in this process (child mode); frames/s."""
+    import copy
+
+    import torch
+
+    from dexvip import logs
+    from dexvip.train import Trainer
+
+    with tempfile.TemporaryDirectory() as run_dir:
+        probe = compose(overrides)
+        frames = probe.collector.frames_per_batch
+        cfg = compose([
+            *overrides, f"collector.total_frames={frames * batches}", f"checkpoint_interval={frames * checkpoint_every}",
+            "eval.after_training=false", "logger.progress_bar=false",
+        ])
+        trainer = Trainer(cfg, Path(run_dir))
+        if policy is not None:
+            env_state = load_policy(trainer.actor, trainer.critic, policy)
+            trainer.env.transform.load_state_dict(copy.deepcopy(env_state))
+            trainer._resume_env_state = copy.deepcopy(env_state)  # noqa: SLF001 - what the collector processes start from
+        ends, collect_fps, grasped = [], [], []
+        write = logs.MetricsLog.write
+
+        def timed_write(self, record):
+            write(self, record)
+            ends.append(time.perf_counter())
+            collect_fps.append(record["collect_fps"])
+            grasped.append(record["grasp_step_rate"])
+
+        logs.MetricsLog.write = timed_write
+        try:
+            trainer.train()
+        finally:
+            trainer.close()
+    torch.set_num_threads(1)
+    return {
+        "train": frames * (len(ends) - 1) / (ends[-1] - ends[0]),
+        "collect": float(np.median(collect_fps[1:])),
+        "grasp_step_rate": float(np.mean(grasped[1:])),
+    }
+
+
+def record_motion(policy: Path | None, overrides: list[str]):
+    """One batch of the policy on one process's worth of all the run's worlds: per world, the episode's
+    object and yaw, the actuator targets of every step and the final joint positions."""
+    import torch
+    from tensordict import TensorDict  # noqa: F401  (imported for the policy's outputs)
+
     from dexvip.agents.models import make_actor_critic
-    from dexvip.agents.ppo import make_ppo_loss, ppo_update
     from dexvip.envs.factory import make_env
-    from dexvip.train import make_collector
 
-    cfg = config(workers, worlds, update_threads)
+    cfg = compose(overrides)
+    worlds = cfg.collector.workers * cfg.collector.worlds_per_worker
     torch.manual_seed(0)
-    env = make_env(cfg, worlds, seed=0, normalize=True) if workers == 1 else None
+    env = make_env(cfg, worlds, seed=0, normalize=True)
     actor, critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
-    loss, _ = make_ppo_loss(actor, critic, cfg.agent.ppo)
-    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.agent.ppo.lr)
-    frames = cfg.collector.frames_per_batch
-    collector = make_collector(cfg, actor, frames * (2 * batches + 1), env)
-    iterator = iter(collector)
-    next(iterator)  # warm-up: worker start, first compilation
-    start = time.perf_counter()
-    for _ in range(batches):
-        next(iterator)
-    collect = frames * batches / (time.perf_counter() - start)
-    minibatch = frames // cfg.agent.ppo.minibatches
-    start = time.perf_counter()
-    for _ in range(batches):
-        batch = next(iterator)
-        torch.set_num_threads(cfg.collector.update_threads)
-        ppo_update(loss, optimizer, batch, cfg.agent.ppo.epochs, minibatch, cfg.agent.ppo.max_grad_norm)
-        torch.set_num_threads(1)
-        if workers > 1:
-            collector.update_policy_weights_()
-    train = frames * batches / (time.perf_counter() - start)
-    collector.shutdown()  # closes the env too
-    return collect, train
+    if policy is not None:
+        env.transform.load_state_dict(load_policy(actor, critic, policy))
+    tasks = [world.task for world in env.base_env.composer_envs]
+    td = env.reset()
+    episodes = [(task.objects.active_index, task.episode_yaw) for task in tasks]
+    targets = np.empty((EPISODE_STEPS, worlds, 30))
+    with torch.no_grad():
+        for t in range(EPISODE_STEPS):
+            td = env.step(actor(td))
+            targets[t] = [task.ctrl_target for task in tasks]
+            td = td["next"]
+    finals = [world.physics.data.qpos.copy() for world in env.base_env.composer_envs]
+    return env, episodes, targets, finals
+
+
+def time_physics(env, episodes, targets, finals, threads: int = 2) -> tuple[float, bool]:
+    """Steps/s of bare ``mj_step(model, data, 5)`` replaying ``targets`` on each world's model from its
+    episode's start (the env's reset places the object, untimed), worlds split over ``threads`` threads."""
+    import mujoco
+
+    worlds = env.base_env.composer_envs
+    for world, (index, yaw) in zip(worlds, episodes):
+        world.task.select_next_episode(index, yaw)
+        world.reset()
+
+    def replay(indices):
+        for i in indices:
+            model, data = worlds[i].physics.model.ptr, worlds[i].physics.data.ptr
+            for ctrl in targets[:, i]:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, 5)
+
+    with ThreadPoolExecutor(threads) as pool:
+        start = time.perf_counter()
+        list(pool.map(replay, np.array_split(np.arange(len(worlds)), threads)))
+        elapsed = time.perf_counter() - start
+    same = all(np.array_equal(w.physics.data.qpos, final) for w, final in zip(worlds, finals))
+    return targets.shape[0] * targets.shape[1] / elapsed, same
+
+
+def run_child(src: Path, policy: Path | None, batches: int, checkpoint_every: int, overrides: list[str]) -> dict:
+    """``measure_train`` in a fresh process whose ``dexvip`` is imported from ``src``."""
+    command = [sys.executable, __file__, "--child", "--batches", str(batches), "--checkpoint-every", str(checkpoint_every)]
+    if policy is not None:
+        command += ["--policy", str(policy)]
+    environment = {**os.environ, "PYTHONPATH": str(src), "PYTHONWARNINGS": "ignore"}
+    done = subprocess.run([*command, *overrides], env=environment, capture_output=True, text=True, check=False)
+    lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
+    if done.returncode or not lines:
+        raise SystemExit(f"train row with src={src} failed:\n{done.stderr[-3000:]}")
+    return json.loads(lines[-1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--worlds", type=int, default=10, help="worlds per worker process")
-    parser.add_argument("--batches", type=int, default=4, help="timed batches per measurement")
-    parser.add_argument("--update-threads", type=int, default=2, help="torch threads of the PPO update")
+    parser.add_argument("--policy", type=Path, help="a training checkpoint to start from (default: a fresh policy)")
+    parser.add_argument("--blocks", type=int, default=3)
+    parser.add_argument("--batches", type=int, default=8, help="batches per train row (the first is not timed)")
+    parser.add_argument("--checkpoint-every", type=int, default=4, help="batches between checkpoints")
+    parser.add_argument("--baseline-src", type=Path, help="another checkout's src/ for a baseline train row")
+    parser.add_argument("--scaling", choices=sorted(SCALING), help="run a scaling series instead")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the training config")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    results = {workers: measure(workers, args.worlds, args.batches, args.update_threads) for workers in (1, 2)}
-    print(f"obs=state, quick objects, {args.worlds} worlds per worker, {args.batches} batches of 200 steps per world")
-    print(f"{'workers':<10}{'collect frames/s':>18}{'train frames/s':>18}{'train/collect':>15}")
-    for workers, (collect, train) in results.items():
-        print(f"{workers:<10}{collect:>18.0f}{train:>18.0f}{train / collect:>15.2f}")
-    print(f"train/collect={results[1][1] / results[1][0]:.2f} workers2/workers1={results[2][1] / results[1][1]:.2f}")
+    policy = args.policy.resolve() if args.policy else None
+    if args.child:
+        print(json.dumps(measure_train(policy, args.batches, args.checkpoint_every, args.overrides)))
+        return
+
+    src = REPO / "src"
+    rows = [("train", src, args.overrides)]
+    if args.baseline_src:
+        rows.append(("baseline", args.baseline_src.resolve(), args.overrides))
+    if args.scaling:
+        rows = [(label, src, [*args.overrides, *extra]) for label, extra in SCALING[args.scaling]]
+    results: dict[str, list[dict]] = {label: [] for label, _, _ in rows}
+    physics, replayed = [], True
+    env, episodes, targets, finals = record_motion(policy, args.overrides)
+    for block in range(args.blocks):
+        order = rows[block % len(rows):] + rows[: block % len(rows)]
+        for label, row_src, overrides in order:
+            results[label].append(run_child(row_src, policy, args.batches, args.checkpoint_every, overrides))
+        rate, same = time_physics(env, episodes, targets, finals)
+        physics.append(rate)
+        replayed &= same
+    env.close()
+
+    cfg = compose(args.overrides)
+    collector = cfg.collector
+    print(
+        f"{args.blocks} blocks; train rows: {args.batches} batches of {collector.frames_per_batch} frames, first untimed, "
+        f"checkpoint every {args.checkpoint_every}; policy: {policy or 'fresh (untrained)'}"
+    )
+    print(
+        f"settings: {collector.workers} processes x {collector.worlds_per_worker} worlds, "
+        f"{collector.physics_threads} physics threads, objects={cfg.objects.set}"
+    )
+    print(f"physics row: raw mj_step(model, data, 5) on 2 threads, replayed the policy's motion: {replayed}")
+    print(f"{'row':<44}{'train frames/s':>16}{'collect frames/s':>18}{'grasped steps':>15}")
+    for label, values in results.items():
+        train = np.median([v["train"] for v in values])
+        collect = np.median([v["collect"] for v in values])
+        grasp = np.mean([v["grasp_step_rate"] for v in values])
+        print(f"{label:<44}{train:>16.0f}{collect:>18.0f}{grasp:>15.2f}")
+    print(f"{'physics (raw mj_step, 2 threads)':<44}{np.median(physics):>16.0f}")
+    if "baseline" in results:
+        ratio = np.median([a["train"] / b["train"] for a, b in zip(results["train"], results["baseline"])])
+        print(f"train/baseline={ratio:.2f} (median of per-block ratios)")
+    first = next(iter(results.values()))
+    print(
+        f"train_frames_per_s={np.median([v['train'] for v in first]):.0f} "
+        f"collect_frames_per_s={np.median([v['collect'] for v in first]):.0f} "
+        f"physics_steps_per_s={np.median(physics):.0f}"
+    )
 
 
 if __name__ == "__main__":

@@ -184,6 +184,9 @@ class CollectorConfig:
     normalize_observations: bool = True
     # Torch threads of the PPO update in the training process (collector processes wait meanwhile).
     update_threads: int = 1
+    # Threads that step the physics of one process's worlds (MuJoCo releases the GIL): with one process,
+    # one per core uses every core for physics while the policy and the rest run on the main thread.
+    physics_threads: int = 1
 
 
 @dataclasses.dataclass

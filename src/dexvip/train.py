@@ -59,7 +59,7 @@ def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: b
     its group, and the training process handles it (fetches the workers' statistics, writes a checkpoint,
     then stops them)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return make_env(cfg, worlds, seed, normalize, transform_state)
+    return make_env(cfg, worlds, seed, normalize, transform_state, cfg.collector.physics_threads)
 
 
 def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_state: dict | None = None):
@@ -68,6 +68,7 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
     from ``transform_state``, worlds seeded from ``seed + i * worlds_per_worker``) and a copy of the policy,
     which ``update_policy_weights_()`` refreshes."""
     from torchrl.collectors import Collector, MultiSyncCollector
+    from torchrl.weight_update import SharedMemWeightSyncScheme
 
     common = dict(
         frames_per_batch=cfg.collector.frames_per_batch,
@@ -86,7 +87,11 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
         )
         for i in range(cfg.collector.workers)
     ]
-    return MultiSyncCollector(factories, actor, **common)
+    # Atomic weight sync: each worker keeps a private copy of the policy, refreshed by
+    # ``update_policy_weights_()``, so a policy call never reads a mix of two weight versions.
+    return MultiSyncCollector(
+        factories, actor, weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)}, **common
+    )
 
 
 class Trainer:
@@ -115,7 +120,11 @@ class Trainer:
         # one-world env that only holds the normaliser statistics (worker 0's, fetched for checkpoints).
         in_process = collector.workers == 1
         self.env = make_env(
-            cfg, collector.worlds_per_worker if in_process else 1, cfg.seed, collector.normalize_observations
+            cfg,
+            collector.worlds_per_worker if in_process else 1,
+            cfg.seed,
+            collector.normalize_observations,
+            physics_threads=collector.physics_threads if in_process else 1,
         )
         self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)

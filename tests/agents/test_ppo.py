@@ -9,6 +9,8 @@ import torch
 from agent_helpers import paper_model_cfg, paper_ppo_cfg, synthetic_rollout
 from tensordict.nn import AddStateIndependentNormalScale
 
+from torchrl.objectives import ClipPPOLoss
+
 from dexvip.agents.models import make_actor_critic
 from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update
 
@@ -146,3 +148,30 @@ def test_minibatch_size_must_divide_batch():
     optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
     with pytest.raises(PPOConfigError, match="divide"):
         ppo_update(loss, optimizer, synthetic_rollout(actor, "state"), epochs=1, minibatch_size=10, max_grad_norm=0.5)
+
+
+@pytest.mark.parametrize("obs", ["state", "visual"])
+def test_single_pass_loss_matches_two_network_loss(obs):
+    """The loss that runs the shared encoder once per minibatch gives the losses and gradients of TorchRL's
+    ClipPPOLoss over the whole actor and critic (which runs it twice), to float summation order."""
+    actor, critic, loss, advantage = make_agent(obs)
+    plain = ClipPPOLoss(
+        actor, critic, clip_epsilon=0.2, entropy_coeff=1e-3, critic_coeff=0.5, loss_critic_type="l2",
+        normalize_advantage=True,
+    )
+    batch = synthetic_rollout(actor, obs)
+    with torch.no_grad():
+        advantage(batch)
+    gradients = []
+    for module in (loss, plain):
+        out = module(batch.clone())
+        total = sum(out[term] for term in LOSS_TERMS)
+        params = list(loss.parameters())
+        gradients.append((total.detach(), torch.autograd.grad(total, params)))
+    (total_single, grads_single), (total_plain, grads_plain) = gradients
+    assert total_single.item() == pytest.approx(total_plain.item(), rel=1e-6, abs=1e-7)
+    assert len(grads_single) == len(grads_plain)
+    for single, two in zip(grads_single, grads_plain):
+        assert torch.allclose(single, two, rtol=1e-5, atol=1e-7)
+    assert any(g.abs().sum() > 0 for g in grads_single)
+    assert "embedding" not in batch.keys()

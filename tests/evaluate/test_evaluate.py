@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 import torch
+from torchrl.envs import VecNormV2
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -85,7 +86,7 @@ def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
     protocol = smoke_protocol(cfg, stability=False)
     env = build_env(OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)), protocol, 3, 0, stats)
     try:
-        vecnorm = next(t for t in env.transform if t.__class__.__name__ == "VecNormV2")
+        vecnorm = next(t for t in env.transform if isinstance(t, VecNormV2))
         before = {k: v.clone() for k, v in vecnorm.state_dict()["_extra_state"].items()}
         assert torch.allclose(before["loc.-|-.joint_pos"], trained_loc.expand_as(before["loc.-|-.joint_pos"]))
         specs = episode_schedule(("mug",), 3)

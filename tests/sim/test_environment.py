@@ -10,6 +10,7 @@ import pytest
 from dm_control import composer
 from dm_control.composer.observation import updater as composer_updater
 
+from dexvip.sim.environment import WorldStepper
 from dexvip.sim.world import load_assets, make_world
 from tests.conftest import compose_config
 
@@ -96,3 +97,36 @@ def test_ctrl_targets_replay_an_episode_on_bare_mujoco(mode):
         data.ctrl[:] = ctrl
         mujoco.mj_step(model, data, 5)
     np.testing.assert_array_equal(data.qpos, stepped_by_env)
+
+
+def test_worlds_stepped_on_physics_threads_match_worlds_stepped_one_by_one(cfg):
+    """``WorldStepper(threads=2)`` runs the worlds' physics on two threads: every world's observations and
+    final state equal those of stepping it alone with ``step``, and a world that must take composer's own
+    step (a delayed observable) is stepped that way within the same batch."""
+    assets = load_assets(cfg.objects)
+    actions = np.random.default_rng(5).uniform(-1, 1, size=(40, 3, 30))
+
+    def worlds():
+        made = [make_world(cfg.env, cfg.obs, assets, seed=10 + i) for i in range(3)]
+        made[2].task.observables["joint_pos"].delay = 1  # composer's own step for this one
+        for i, world in enumerate(made):
+            world.task.select_next_episode(i % len(assets), 0.3 * i)
+            world.reset()
+        return made
+
+    alone = worlds()
+    expected = [[world.step(a[i]).observation for a in actions] for i, world in enumerate(alone)]
+    batched = worlds()
+    stepper = WorldStepper(threads=2)
+    got = [[], [], []]
+    for a in actions:
+        for i, timestep in enumerate(stepper.step(batched, a)):
+            got[i].append(timestep.observation)
+    stepper.close()
+    assert not batched[2]._observation_updater.direct and batched[0]._observation_updater.direct  # noqa: SLF001
+    for i in range(3):
+        np.testing.assert_array_equal(batched[i].physics.data.qpos, alone[i].physics.data.qpos)
+        for t, (mine, theirs) in enumerate(zip(got[i], expected[i])):
+            for key in theirs:
+                np.testing.assert_array_equal(mine[key], theirs[key], err_msg=f"world {i} {key} at step {t}")
+    assert not np.array_equal(batched[0].physics.data.qpos, batched[1].physics.data.qpos)

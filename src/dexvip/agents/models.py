@@ -227,14 +227,35 @@ def make_actor_critic(
         in_keys=["embedding"],
         out_keys=["loc", "scale"],
     )
-    actor = ProbabilisticActor(
-        TensorDictSequential(encoder, actor_head, selected_out_keys=["loc", "scale"]),
+    actor = _gaussian_actor(TensorDictSequential(encoder, actor_head, selected_out_keys=["loc", "scale"]), action_dim)
+    value_head = ValueOperator(make_head(embedding_dim, head_hidden, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
+    critic = TensorDictSequential(encoder, value_head, selected_out_keys=["state_value"])
+    return actor, critic
+
+
+
+def _gaussian_actor(module: TensorDictSequential, action_dim: int) -> ProbabilisticActor:
+    """The unsquashed Gaussian policy over the ``"loc"`` and ``"scale"`` that ``module`` writes."""
+    return ProbabilisticActor(
+        module,
         in_keys=["loc", "scale"],
         spec=Bounded(-1.0, 1.0, (action_dim,)),
         distribution_class=IndependentNormal,
         return_log_prob=True,
         default_interaction_type=InteractionType.RANDOM,
     )
-    value_head = ValueOperator(make_head(embedding_dim, head_hidden, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
-    critic = TensorDictSequential(encoder, value_head, selected_out_keys=["state_value"])
-    return actor, critic
+
+
+def single_pass_networks(actor: ProbabilisticActor, critic: TensorDictSequential) -> tuple[ProbabilisticActor, TensorDictModule]:
+    """The actor and critic of ``make_actor_critic`` as the PPO loss runs them on a minibatch: an actor that
+    keeps the shared encoder's ``"embedding"`` in its output, and the critic's value head alone, which reads
+    it. The encoder, nearly all of the model's compute, then runs once per minibatch instead of once per
+    network (the shared-parameter note of TorchRL's ``ClipPPOLoss``). Same modules and parameters; the
+    values are the same and the gradients equal up to float summation order (tested).
+
+    The data handed to the loss must not hold an ``"embedding"`` (``make_actor_critic``'s actor does not
+    write it).
+    """
+    encoder, actor_head = actor.module[0].module
+    value_head = critic.module[-1]
+    return _gaussian_actor(TensorDictSequential(encoder, actor_head), actor.spec["action"].shape[-1]), value_head

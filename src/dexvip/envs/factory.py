@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import torch
-from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv, VecNormV2
+from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import make_noise_transforms
+from dexvip.envs.normalization import BatchVecNorm
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.world import load_assets, make_world
 
@@ -29,19 +30,27 @@ def make_reward(cfg, object_names) -> RewardFunction:
 
 
 def make_base_env(
-    cfg, worlds: int, seed: int | None = None, object_scale: float = 1.0, object_mass: float | None = None
+    cfg,
+    worlds: int,
+    seed: int | None = None,
+    object_scale: float = 1.0,
+    object_mass: float | None = None,
+    physics_threads: int = 1,
 ) -> GraspEnv:
-    """One ``GraspEnv`` of ``worlds`` worlds (no transforms) in this process."""
+    """One ``GraspEnv`` of ``worlds`` worlds (no transforms) in this process, their physics stepped on
+    ``physics_threads`` threads."""
     torch.set_num_threads(1)
     assets = load_assets(cfg.objects, object_scale)
     composer_envs = [make_world(cfg.env, cfg.obs, assets, None, object_mass) for _ in range(worlds)]
-    env = GraspEnv(composer_envs, make_reward(cfg, [a.name for a in assets]))
+    env = GraspEnv(composer_envs, make_reward(cfg, [a.name for a in assets]), physics_threads=physics_threads)
     if seed is not None:
         env.set_seed(seed)
     return env
 
 
-def make_env(cfg, worlds: int, seed: int, normalize: bool, transform_state: dict | None = None) -> TransformedEnv:
+def make_env(
+    cfg, worlds: int, seed: int, normalize: bool, transform_state: dict | None = None, physics_threads: int = 1
+) -> TransformedEnv:
     """One process's training/evaluation env: ``worlds`` worlds stepped in this process, then the noise of
     ``cfg.noise`` (training and evaluation alike), observation normalisation, episode reward and length.
     Several collector processes each build one (``dexvip.train``).
@@ -52,7 +61,9 @@ def make_env(cfg, worlds: int, seed: int, normalize: bool, transform_state: dict
     """
     # The noise transforms draw from this process's torch RNG (a collector process starts unseeded).
     torch.manual_seed(seed)
-    env = TransformedEnv(make_base_env(cfg, worlds, seed), make_env_transforms(cfg, normalize))
+    env = TransformedEnv(
+        make_base_env(cfg, worlds, seed, physics_threads=physics_threads), make_env_transforms(cfg, normalize)
+    )
     if transform_state is not None:
         env.transform.load_state_dict(transform_state)
     env.set_seed(seed)
@@ -66,7 +77,7 @@ def make_env_transforms(cfg, normalize: bool) -> Compose:
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation).
-        transforms.append(VecNormV2(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4, reduce_batch_dims=True))
+        transforms.append(BatchVecNorm(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4, reduce_batch_dims=True))
     # The episode reward is summed before scaling: logs and metrics read the reward as defined.
     transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
     return Compose(*transforms)

@@ -27,6 +27,7 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from dexvip.rewards import RewardFunction
+from dexvip.sim.environment import WorldStepper
 from dexvip.sim.task import SimulationError
 
 log = logging.getLogger(__name__)
@@ -52,9 +53,16 @@ class GraspEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, composer_envs: Sequence, reward_fn: RewardFunction, device: str | torch.device = "cpu"):
+    def __init__(
+        self,
+        composer_envs: Sequence,
+        reward_fn: RewardFunction,
+        device: str | torch.device = "cpu",
+        physics_threads: int = 1,
+    ):
         super().__init__(device=device, batch_size=torch.Size([len(composer_envs)]))
         self._envs = list(composer_envs)
+        self._stepper = WorldStepper(physics_threads)
         self._tasks = [e.task for e in self._envs]
         self._reward_fn = reward_fn
         task = self._tasks[0]
@@ -162,12 +170,11 @@ class GraspEnv(EnvBase):
         n = len(self._envs)
         rewards = np.zeros(n, np.float32)
         ended = np.zeros(n, bool)
-        for i, (env, task) in enumerate(zip(self._envs, self._tasks)):
-            try:
-                timestep = env.step(actions[i])
-            except SimulationError as error:
+        for i, (task, timestep) in enumerate(zip(self._tasks, self._stepper.step(self._envs, actions))):
+            env = self._envs[i]
+            if isinstance(timestep, SimulationError):
                 # The hand drove the object through the table top (the task's check): end this episode only.
-                log.warning("world %d: %s; episode ended as diverged", i, error)
+                log.warning("world %d: %s; episode ended as diverged", i, timestep)
                 timestep = None
             observation = self._last[i] if timestep is None else timestep.observation
             diverged = (
@@ -195,6 +202,10 @@ class GraspEnv(EnvBase):
             truncated=ended_t.clone(),
         )
         return TensorDict(out, batch_size=self.batch_size)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        self._stepper.close()
+        super().close(raise_if_closed=raise_if_closed)
 
     def _set_seed(self, seed: int | None) -> None:
         for i, env in enumerate(self._envs):

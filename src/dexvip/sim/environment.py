@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import dm_env
 import mujoco
@@ -14,7 +15,7 @@ from dm_control.composer.observation import updater as composer_updater
 from dexvip.sim.arena import ContactSolver
 from dexvip.sim.hand import EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics
-from dexvip.sim.task import GraspTask, StepQuantities, TaskConfig
+from dexvip.sim.task import GraspTask, SimulationError, StepQuantities, TaskConfig
 
 
 class LatestValueUpdater(composer_updater.Updater):
@@ -144,19 +145,36 @@ class GraspEnvironment(composer.Environment):
         )
 
     def step(self, action):
-        # Observables on another schedule than composer's default may be due between substeps.
-        if self._reset_next_step or self._composer_step or not self._observation_updater.direct:
+        if not self.begin_direct_step(action):
             return super().step(action)
+        return self.finish_direct_step(self.advance_physics())
+
+    # The direct step in three phases, so that a batch of worlds can run its physics phase on several threads
+    # (``step_worlds``); ``step`` runs them in a row.
+    def begin_direct_step(self, action) -> bool:
+        """Composer's step up to the physics: its ``before_step`` hooks and the observation schedule. False
+        (and nothing done) when this step must be composer's own: at an episode's first step after its end,
+        with substep hooks, or with observables on another schedule than composer's default."""
+        if self._reset_next_step or self._composer_step or not self._observation_updater.direct:
+            return False
         self._hooks.before_step(self._physics_proxy, action, self._random_state)
         self._observation_updater.prepare_for_next_control_step()
+        return True
+
+    def advance_physics(self) -> bool:
+        """The control step's physics substeps; whether they diverged. Only MuJoCo runs here, which releases
+        the GIL: safe on a thread of its own while other worlds step theirs."""
         try:
             self._step_physics()
-            divergent = False
+            return False
         except composer_environment.control.PhysicsError as error:
             if self._raise_exception_on_physics_error:
                 raise
             composer_environment.logging.warning(error)
-            divergent = True
+            return True
+
+    def finish_direct_step(self, divergent: bool) -> dm_env.TimeStep:
+        """Composer's step after the physics: ``after_step`` hooks, reward, discount, termination, observation."""
         for _ in range(self._n_sub_steps - 1):
             self._observation_updater.update()  # composer's count of physics steps; nothing is due yet
         self._hooks.after_step(self._physics_proxy, self._random_state)
@@ -174,6 +192,57 @@ class GraspEnvironment(composer.Environment):
             self._reset_next_step = True
             return dm_env.TimeStep(dm_env.StepType.LAST, reward, discount, observation)
         return dm_env.TimeStep(dm_env.StepType.MID, reward, discount, observation)
+
+
+def _advance_physics_of(envs: Sequence[GraspEnvironment]) -> list[bool]:
+    return [env.advance_physics() for env in envs]
+
+
+class WorldStepper:
+    """Steps a batch of ``GraspEnvironment`` worlds, their physics on ``threads`` threads.
+
+    MuJoCo releases the GIL, so with ``threads`` > 1 the substeps of the worlds on the direct path run in one
+    contiguous chunk of worlds per thread, on several cores, while the hooks, observations and rewards stay
+    on the calling thread. The worlds share nothing, so the results are those of stepping the worlds one
+    after another (tested bit for bit). A thread pool of the standard library: the work is a handful of
+    long C calls per step, which is what it is for.
+    """
+
+    def __init__(self, threads: int = 1):
+        if threads < 1:
+            raise ValueError(f"physics threads must be >= 1, got {threads}")
+        self.threads = threads
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="physics") if threads > 1 else None
+
+    def step(self, envs: Sequence[GraspEnvironment], actions: Sequence[np.ndarray]) -> list:
+        """Step world ``i`` by ``actions[i]``; each result is the world's ``TimeStep`` or the
+        ``SimulationError`` its step raised (an object forced through the table), so that one world's failure
+        leaves the others stepped."""
+        results: list = [None] * len(envs)
+        direct = []
+        for i, (env, action) in enumerate(zip(envs, actions)):
+            try:
+                if env.begin_direct_step(action):
+                    direct.append(i)
+                else:
+                    results[i] = env.step(action)
+            except SimulationError as error:
+                results[i] = error
+        if self._pool is None:
+            divergent = _advance_physics_of([envs[i] for i in direct])
+        else:
+            chunks = [[envs[i] for i in chunk] for chunk in np.array_split(direct, self.threads) if len(chunk)]
+            divergent = [flag for flags in self._pool.map(_advance_physics_of, chunks) for flag in flags]
+        for i, diverged in zip(direct, divergent):
+            try:
+                results[i] = envs[i].finish_direct_step(diverged)
+            except SimulationError as error:
+                results[i] = error
+        return results
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
 
 
 def make_composer_env(
