@@ -32,7 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import VecNormV2
 
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
-from dexvip.agents.models import make_actor_critic, motor_inputs
+from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
 from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from dexvip.cli import run_hydra
@@ -78,8 +78,9 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
         # The policy is feed-forward: no InitTracker or other policy transforms to add.
         auto_register_policy_transforms=False,
     )
+    policy = collection_policy(actor)
     if cfg.collector.workers == 1:
-        return Collector(env, actor, **common)
+        return Collector(env, policy, **common)
     worlds = cfg.collector.worlds_per_worker
     factories = [
         functools.partial(
@@ -90,7 +91,7 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
     # Atomic weight sync: each worker keeps a private copy of the policy, refreshed by
     # ``update_policy_weights_()``, so a policy call never reads a mix of two weight versions.
     return MultiSyncCollector(
-        factories, actor, weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)}, **common
+        factories, policy, weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)}, **common
     )
 
 

@@ -9,7 +9,13 @@ from tensordict.nn import AddStateIndependentNormalScale
 from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from dexvip.agents.models import ModelConfigError, MotorEncoder, VisualEncoder, make_actor_critic
+from dexvip.agents.models import (
+    ModelConfigError,
+    MotorEncoder,
+    VisualEncoder,
+    collection_policy,
+    make_actor_critic,
+)
 
 
 def find(module: nn.Module, kind: type) -> list[nn.Module]:
@@ -169,3 +175,25 @@ def test_bounded_mean_stays_inside_the_action_box():
                 layer.weight.fill_(1.0)
         loc = actor(data)["loc"]
     assert loc.abs().max() <= 1.0 and loc.abs().max() > 0.99
+
+
+def test_collection_policy_samples_what_the_actor_samples():
+    """The collectors' fused state policy: the actor's loc, scale, action and log-probability to the bit from
+    the same RNG state; the same parameter objects; the actor itself for visual observations."""
+    torch.manual_seed(0)
+    actor, _ = make_actor_critic(paper_model_cfg(learned_std=True, init_std=0.5, bounded_mean=True), "state")
+    policy = collection_policy(actor)
+    assert [id(p) for p in policy.parameters()] == [id(p) for p in actor.parameters()]
+    obs = random_obs((10,), "state")
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        torch.manual_seed(7)
+        expected = actor(obs.clone())
+        torch.manual_seed(7)
+        got = policy(obs.clone())
+        torch.manual_seed(8)
+        other = policy(obs.clone())
+    for key in ("loc", "scale", "action", "action_log_prob"):
+        assert torch.equal(got[key], expected[key]), key
+    assert not torch.equal(other["action"], got["action"])
+    visual_actor, _ = make_actor_critic(paper_model_cfg(), "visual")
+    assert collection_policy(visual_actor) is visual_actor

@@ -10,8 +10,9 @@ from agent_helpers import paper_model_cfg, paper_ppo_cfg, synthetic_rollout
 from tensordict.nn import AddStateIndependentNormalScale
 
 from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
 
-from dexvip.agents.models import make_actor_critic
+from dexvip.agents.models import MOTOR_SHAPES, make_actor_critic
 from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update
 
 PAPER_LR = 5e-5
@@ -175,3 +176,30 @@ def test_single_pass_loss_matches_two_network_loss(obs):
         assert torch.allclose(single, two, rtol=1e-5, atol=1e-7)
     assert any(g.abs().sum() > 0 for g in grads_single)
     assert "embedding" not in batch.keys()
+
+
+def test_single_call_gae_matches_the_two_call_gae():
+    """The GAE of ``make_ppo_loss`` (one critic call per row, episode ends inserted) gives the advantages and
+    value targets of TorchRL's plain GAE (a call on the observations and one on the next ones), with
+    episodes ending inside a row by truncation (a reset follows) and by termination."""
+    actor, critic, loss, advantage = make_agent("state")
+    batch = synthetic_rollout(actor, "state", envs=3, steps=24)
+    truncated = torch.zeros(3, 24, 1, dtype=torch.bool)
+    truncated[1, 5] = truncated[1, 11] = truncated[2, 17] = True
+    batch["next", "truncated"] = truncated
+    batch["next", "done"] = batch["next", "done"] | truncated
+    # As a collector gives it: the observation at t + 1 is the next observation at t, but after an episode's end.
+    done = batch["next", "done"].squeeze(-1)
+    for key in MOTOR_SHAPES:
+        following = batch["next", key][:, :-1]
+        keep = ~done[:, :-1].reshape(3, 23, *([1] * (following.ndim - 2)))
+        batch[key][:, 1:] = torch.where(keep, following, batch[key][:, 1:])
+    plain = GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)
+    with torch.no_grad():
+        expected = plain(batch.clone())
+        got = advantage(batch.clone())
+    assert advantage.shifted and not plain.shifted
+    assert got["shifted_valid"].all()
+    for key in ("advantage", "value_target", "state_value"):
+        torch.testing.assert_close(got[key], expected[key], rtol=1e-5, atol=1e-6)
+    assert expected["advantage"].abs().sum() > 0

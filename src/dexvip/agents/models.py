@@ -259,3 +259,37 @@ def single_pass_networks(actor: ProbabilisticActor, critic: TensorDictSequential
     encoder, actor_head = actor.module[0].module
     value_head = critic.module[-1]
     return _gaussian_actor(TensorDictSequential(encoder, actor_head), actor.spec["action"].shape[-1]), value_head
+
+
+class _SampledGaussian(nn.Module):
+    """The state policy's encoder and head in one module: (loc, scale, sampled action, its log-probability)."""
+
+    def __init__(self, encoder: nn.Module, head: nn.Module):
+        super().__init__()
+        self.encoder, self.head = encoder, head
+
+    def forward(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        loc, scale = self.head(self.encoder(*inputs))
+        distribution = IndependentNormal(loc, scale)
+        action = distribution.rsample()
+        return loc, scale, action, distribution.log_prob(action)
+
+
+def collection_policy(actor: ProbabilisticActor) -> TensorDictModule | ProbabilisticActor:
+    """The policy a collector runs at every step: for state observations, the actor's own modules in one
+    ``TensorDictModule`` that samples as the actor does (``rsample`` of the same distribution, then its
+    log-probability), without the actor's three levels of TensorDict modules around a 10-row MLP. Same
+    parameters, same outputs bit for bit (tested). For visual observations, the actor itself.
+
+    For collection only: it always samples (the collector's ``RANDOM`` exploration); evaluation uses the
+    actor's mean.
+    """
+    encoder, actor_head = actor.module[0].module
+    if len(encoder.module) != 1:
+        return actor
+    motor = encoder.module[0]
+    return TensorDictModule(
+        _SampledGaussian(motor.module, actor_head.module),
+        in_keys=list(motor.in_keys),
+        out_keys=["loc", "scale", "action", "action_log_prob"],
+    )

@@ -24,6 +24,10 @@ from dexvip.errors import UserError
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 DIAGNOSTICS = ("entropy", "kl_approx", "clip_fraction", "explained_variance")
+# What GAE writes into a batch and the loss reads.
+GAE_OUTPUTS = ("advantage", "value_target", "state_value", "shifted_valid")
+# Value-network time slots beyond a row's length for the single-call GAE (see ``make_ppo_loss``).
+SHIFTED_GAE_SLOTS = 8
 
 
 class PPOConfigError(UserError):
@@ -48,9 +52,21 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
         loss_critic_type="l2",
         normalize_advantage=bool(ppo_cfg.normalize_advantage),
     )
-    advantage = GAE(gamma=ppo_cfg.gamma, lmbda=ppo_cfg.lmbda, value_network=critic, average_gae=False)
+    # One critic call over the T observations of a row and its final next observation, instead of one over
+    # the T observations and one over the T next ones (which are the same but for episode ends): half the
+    # critic's compute. Each episode ending by truncation inside a row takes one extra slot; rows with more
+    # such ends than slots would have their last samples masked out, so the budget is set far above the
+    # diverged episodes a 200-step row sees (tested against the plain two-call GAE).
+    advantage = GAE(
+        gamma=ppo_cfg.gamma, lmbda=ppo_cfg.lmbda, value_network=critic, average_gae=False, shifted=True,
+        shifted_budget=SHIFTED_GAE_SLOTS,
+    )
     loss.make_value_estimator(advantage)
     return loss, advantage
+
+
+def _root_keys(keys) -> list[str]:
+    return [key for key in keys if isinstance(key, str)]
 
 
 def ppo_update(
@@ -87,7 +103,9 @@ def ppo_update(
     for _ in range(epochs):
         with torch.no_grad():
             loss.value_estimator(batch)
-        flat = batch.reshape(-1)
+        # Minibatches carry only what the loss reads: indexing a batch costs per key, and collected data has
+        # some fifty (rewards by term, flags, the next observations).
+        flat = batch.select(*_root_keys(loss.in_keys), *GAE_OUTPUTS, strict=False).reshape(-1)
         for index in torch.randperm(frames, device=flat.device).split(minibatch_size):
             out = loss(flat[index])
             total = sum(out[term] for term in LOSS_TERMS)
