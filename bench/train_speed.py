@@ -229,11 +229,12 @@ def main() -> None:
     cfg = compose(args.overrides)
     collector = cfg.collector
     print(
-        f"{args.blocks} blocks; train rows: {args.batches} batches of {collector.frames_per_batch} frames, first untimed, "
-        f"checkpoint every {args.checkpoint_every}; policy: {policy or 'fresh (untrained)'}"
+        f"{args.blocks} blocks; train rows: {args.batches} batches, first untimed, checkpoint every "
+        f"{args.checkpoint_every}; policy: {policy or 'fresh (untrained)'}"
     )
     print(
-        f"settings: {collector.workers} processes x {collector.worlds_per_worker} worlds, "
+        f"settings{' (the scaling rows change some)' if args.scaling else ''}: {collector.workers} processes x "
+        f"{collector.worlds_per_worker} worlds, {collector.frames_per_batch} frames per batch, "
         f"{collector.physics_threads} physics threads, objects={cfg.objects.set}"
     )
     print(f"physics row: raw mj_step(model, data, 5) on 2 threads, replayed the policy's motion: {replayed}")
@@ -248,6 +249,9 @@ def main() -> None:
         ratio = np.median([a["train"] / b["train"] for a, b in zip(results["train"], results["baseline"])])
         print(f"train/baseline={ratio:.2f} (median of per-block ratios)")
     first = next(iter(results.values()))
+    # Per block (the rows of a block ran minutes apart at most): the machine's speed drifts between blocks.
+    per_block = np.median([v["train"] / rate for v, rate in zip(first, physics)])
+    print(f"train/physics={per_block:.2f} (median of per-block ratios)")
     print(
         f"train_frames_per_s={np.median([v['train'] for v in first]):.0f} "
         f"collect_frames_per_s={np.median([v['collect'] for v in first]):.0f} "

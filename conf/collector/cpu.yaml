@@ -8,3 +8,6 @@ worlds_per_worker: 10
 normalize_observations: true
 # Torch threads of the PPO update (the collector processes wait for it: with 2 workers, 2 threads use both cores).
 update_threads: 1
+# Threads stepping the physics of one process's worlds (MuJoCo releases the GIL). With workers=1, 2 uses both
+# cores for physics while the policy runs on the main thread; with one process per core, leave it at 1.
+physics_threads: 1

@@ -8,7 +8,6 @@ import pytest
 import torch
 from agent_helpers import paper_model_cfg, paper_ppo_cfg, synthetic_rollout
 from tensordict.nn import AddStateIndependentNormalScale
-
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 

@@ -12,9 +12,9 @@ import sys
 import numpy as np
 import pytest
 import torch
-from torchrl.envs import VecNormV2
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
+from torchrl.envs import VecNormV2
 
 from dexvip import paths
 from dexvip.checkpoint import CheckpointError
