@@ -129,7 +129,6 @@ def record_motion(policy: Path | None, overrides: list[str]):
     """One batch of the policy on one process's worth of all the run's worlds: per world, the episode's
     object and yaw, the actuator targets of every step and the final joint positions."""
     import torch
-    from tensordict import TensorDict  # noqa: F401  (imported for the policy's outputs)
 
     from dexvip.agents.models import make_actor_critic
     from dexvip.envs.factory import make_env

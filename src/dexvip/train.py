@@ -109,6 +109,8 @@ class Trainer:
                 f"collector.frames_per_batch={collector.frames_per_batch} must be a multiple of "
                 f"collector.workers * collector.worlds_per_worker = {worlds}"
             )
+        if collector.physics_threads < 1:
+            raise UserError(f"collector.physics_threads={collector.physics_threads}: must be >= 1")
         minibatches = cfg.agent.ppo.minibatches
         if collector.frames_per_batch % minibatches:
             raise SystemExit(

@@ -98,6 +98,13 @@ def test_a_misspelt_override_fails_in_one_line_without_traceback(tmp_path):
     assert "agent.ppo.lrr" in result.stderr
 
 
+def test_zero_physics_threads_fails_in_one_line_naming_the_key(tmp_path):
+    result = train("collector.physics_threads=0", "collector.workers=1", f"hydra.run.dir={tmp_path}")
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    assert "collector.physics_threads=0" in result.stderr
+
+
 def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
     checkpoint = tmp_path / "checkpoints" / "last.pt"
     checkpoint.parent.mkdir(parents=True)

@@ -233,7 +233,6 @@ def make_actor_critic(
     return actor, critic
 
 
-
 def _gaussian_actor(module: TensorDictSequential, action_dim: int) -> ProbabilisticActor:
     """The unsquashed Gaussian policy over the ``"loc"`` and ``"scale"`` that ``module`` writes."""
     return ProbabilisticActor(
@@ -246,7 +245,9 @@ def _gaussian_actor(module: TensorDictSequential, action_dim: int) -> Probabilis
     )
 
 
-def single_pass_networks(actor: ProbabilisticActor, critic: TensorDictSequential) -> tuple[ProbabilisticActor, TensorDictModule]:
+def single_pass_networks(
+    actor: ProbabilisticActor, critic: TensorDictSequential
+) -> tuple[ProbabilisticActor, TensorDictModule]:
     """The actor and critic of ``make_actor_critic`` as the PPO loss runs them on a minibatch: an actor that
     keeps the shared encoder's ``"embedding"`` in its output, and the critic's value head alone, which reads
     it. The encoder, nearly all of the model's compute, then runs once per minibatch instead of once per

@@ -150,7 +150,7 @@ class GraspEnvironment(composer.Environment):
         return self.finish_direct_step(self.advance_physics())
 
     # The direct step in three phases, so that a batch of worlds can run its physics phase on several threads
-    # (``step_worlds``); ``step`` runs them in a row.
+    # (``WorldStepper``); ``step`` runs them in a row.
     def begin_direct_step(self, action) -> bool:
         """Composer's step up to the physics: its ``before_step`` hooks and the observation schedule. False
         (and nothing done) when this step must be composer's own: at an episode's first step after its end,
