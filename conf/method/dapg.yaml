@@ -1,7 +1,6 @@
 # @package _global_
 # DAPG (Rajeswaran et al. 2018): PPO plus a behaviour-cloning term on demonstrations, weighted
-# bc_weight_initial * bc_weight_decay^k at iteration k; success reward only. Record the demonstrations
-# first: python -m dexvip.demos record (see its docstring for the file format).
+# bc_weight_initial * bc_weight_decay^k at iteration k; success reward only.
 defaults:
   - override /reward: succ
 
@@ -12,4 +11,9 @@ method:
   bc_weight_decay: 0.95
   # Optional behaviour-cloning pre-training (gradient steps), as DAPG does before its RL phase.
   bc_pretrain_steps: 0
-  demos: ${oc.env:DEXVIP_ASSETS,assets}/demos/oracle_demos.npz
+  # A demonstration file (format: dexvip.demos), or null: record the scripted oracle's on first use, in this
+  # run's world and action mode, demos_per_object per object (those that lift the object are kept), cached
+  # under ~/.cache/dexvip/demos/ (DEXVIP_CACHE). Objects without a lifting demonstration borrow the most
+  # similar object's.
+  demos: null
+  demos_per_object: 25

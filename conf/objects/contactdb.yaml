@@ -1,2 +1,2 @@
-# Objects of the library's 'contactdb' set (dexvip.sim.objects.object_set).
+# Objects of the library's 'contactdb' set: the 16 real ContactDB objects (assets/objects/contactdb).
 set: contactdb

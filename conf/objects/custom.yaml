@@ -5,3 +5,6 @@ set: null
 names: []
 contactdb_dirs: []
 mesh_files: []
+# Folders and mesh files are moved so their lowest point rests on the table (z = 0), mesh files also centred in
+# x/y; true keeps the file's frame (an object then reaching below the table is an error).
+keep_frame: false

@@ -85,6 +85,8 @@ class ObjectsConfig:
     names: list[str] = field(default_factory=list)
     contactdb_dirs: list[str] = field(default_factory=list)
     mesh_files: list[str] = field(default_factory=list)
+    # Folders and mesh files are moved so their lowest point rests on the table; true keeps the file's frame.
+    keep_frame: bool = False
 
 
 @dataclasses.dataclass
@@ -128,7 +130,9 @@ class MethodConfig:
     bc_weight_decay: float = 1.0
     # Behaviour-cloning gradient steps on the demonstrations before reinforcement learning starts.
     bc_pretrain_steps: int = 0
+    # Demonstration file; None records the oracle's on first use (cached; dexvip.demos).
     demos: Optional[str] = None
+    demos_per_object: int = 25
 
 
 @dataclasses.dataclass

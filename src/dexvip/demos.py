@@ -22,6 +22,11 @@ the most similar object that has some (the paper's rule, made concrete): the obj
 extents are nearest in log scale, with the same affordance-region label preferred (a mismatch adds 1).
 
     python -m dexvip.demos record [--objects contactdb] [--per-object 25] [--out assets/demos/oracle_demos.npz]
+
+``method=dapg`` without a ``method.demos`` file records the oracle's demonstrations of the run's objects on
+first use (``method.demos_per_object`` each, in the run's world and action mode; only those that lift are kept)
+and caches them in ``<cache>/demos/`` under a key of everything they depend on: the world's config, the
+oracle's parameters (``conf/oracle.yaml``) and code, the objects' geometry and the count.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import dataclasses
+import hashlib
+import json
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -152,9 +159,10 @@ def normalized(frames: TensorDict, vecnorm) -> TensorDict:
     return out
 
 
-def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed: bool) -> dict[str, int]:
-    """Run the oracle ``per_object`` times per object at evenly spaced yaws and write the demo file."""
-    from dexvip.sim.objects import load_object
+def record(cfg, assets: Sequence, per_object: int, out: Path, keep_failed: bool, report=print) -> dict[str, int]:
+    """Run the oracle ``per_object`` times on each object (``ObjectAsset``s) at evenly spaced yaws and write the
+    demo file; ``cfg`` holds the world (``env``, ``obs``) and the oracle's parameters (``oracle``). Returns how
+    many demonstrations were kept per object, and reports each object's count as it goes."""
     from dexvip.sim.oracle import OracleParams, OraclePolicy
     from dexvip.sim.world import action_mode_name, make_world
 
@@ -162,8 +170,9 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
     buffers: dict[str, list] = {k: [] for k in (*WIDTHS, "objects", "yaws", "lifted")}
     kept: dict[str, int] = {}
     low, high = np.deg2rad(cfg.env.yaw_range_deg)
-    for name in objects:
-        world = make_world(cfg.env, cfg.obs, [load_object(name)], seed=0)
+    for asset in assets:
+        name = asset.name
+        world = make_world(cfg.env, cfg.obs, [asset], seed=0)
         oracle = OraclePolicy(world.task, params)
         kept[name] = 0
         for k in range(per_object):
@@ -185,7 +194,7 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
                 buffers["yaws"].append(yaw)
                 buffers["lifted"].append(lifted)
                 kept[name] += 1
-        print(f"{name:<12} kept {kept[name]}/{per_object}")
+        report(f"{name:<20} {kept[name]}/{per_object} demonstrations {'kept' if keep_failed else 'lifted the object'}")
     arrays = {key: np.stack(buffers[key]) if buffers[key] else np.zeros((0, 0, WIDTHS[key]), np.float32) for key in WIDTHS}
     arrays.update(
         version=np.array(DEMO_VERSION), objects=np.array(buffers["objects"], dtype=str),
@@ -200,6 +209,44 @@ def record(cfg, objects: Sequence[str], per_object: int, out: Path, keep_failed:
     return kept
 
 
+def _oracle_source_digest() -> str:
+    """Digest of the oracle's code: demonstrations recorded by another version of it are recorded anew."""
+    import dexvip.sim.oracle as oracle
+
+    root = Path(oracle.__file__)
+    files = sorted(root.parent.glob("*.py")) if root.name == "__init__.py" else [root]
+    return hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
+
+
+def _asset_digest(asset) -> str:
+    parts = [asset.name.encode(), asset.affordance_points.tobytes(), *(p.tobytes() for p in asset.pieces)]
+    return hashlib.sha256(b"".join(parts)).hexdigest()
+
+
+def cached_oracle_demos(env_cfg, assets: Sequence, per_object: int, report=print) -> Path:
+    """The oracle's demonstrations of ``assets`` in the world of ``env_cfg`` (state observations), recorded on
+    first use into ``<cache>/demos/<key>.npz`` (module docstring) and read from there afterwards."""
+    from dexvip import paths
+
+    oracle_cfg = OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle
+    key_fields = {
+        "version": DEMO_VERSION,
+        "env": OmegaConf.to_container(env_cfg, resolve=True),
+        "oracle": OmegaConf.to_container(oracle_cfg, resolve=True),
+        "oracle_code": _oracle_source_digest(),
+        "objects": [_asset_digest(a) for a in assets],
+        "per_object": per_object,
+    }
+    key = hashlib.sha256(json.dumps(key_fields, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    path = paths.cache_dir() / "demos" / f"oracle_{key}.npz"
+    if not path.is_file():
+        report(f"DAPG: recording the oracle's demonstrations ({per_object} per object) into {path}")
+        cfg = OmegaConf.create({"env": env_cfg, "obs": {"name": "state", "visual": False, "image_size": 64},
+                                "oracle": oracle_cfg})
+        record(cfg, assets, per_object, path, keep_failed=False, report=report)
+    return path
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dexvip.demos", description="DAPG demonstrations from the oracle")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -212,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from hydra import compose, initialize_config_dir
 
     from dexvip import paths
-    from dexvip.sim.objects import LIBRARY, object_set
+    from dexvip.sim.objects import LIBRARY, load_object, object_set
     from dexvip.sim.oracle import register_configs
 
     register_configs()
@@ -221,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         cfg = compose("oracle")
     try:
         objects = [o for o in args.objects.split(",")] if "," in args.objects or args.objects in LIBRARY else list(object_set(args.objects))
-        kept = record(cfg, objects, args.per_object, args.out, args.keep_failed)
+        kept = record(cfg, [load_object(o) for o in objects], args.per_object, args.out, args.keep_failed)
     except UserError as error:
         raise SystemExit(f"error: {error}") from None
     print(f"demos: {sum(kept.values())} kept for {sum(1 for v in kept.values() if v)}/{len(kept)} objects -> {args.out}")

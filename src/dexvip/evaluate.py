@@ -295,6 +295,7 @@ class PostureJudge:
             self._warn("*", "no priors file configured (priors.path): Posture is NaN")
             return
         try:
+            from dexvip.envs.factory import object_target_poses
             from dexvip.priors import load_priors
             from dexvip.rewards.terms import PoseReward
 
@@ -302,7 +303,7 @@ class PostureJudge:
         except (ImportError, OSError, ValueError) as error:
             self._warn("*", f"priors unavailable ({str(error).splitlines()[0]}): Posture is NaN")
             return
-        self._reward = PoseReward(priors.target_pose, self.pose_weights, fraction=0.0)
+        self._reward = PoseReward(object_target_poses(priors), self.pose_weights, fraction=0.0)
 
     def _warn(self, key: str, message: str) -> None:
         if key not in self._warned:

@@ -37,7 +37,7 @@ from dexvip.agents.ppo import make_ppo_loss, ppo_update
 from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
 from dexvip.cli import run_hydra
 from dexvip.config import register_configs
-from dexvip.demos import DemoError, load_demos, normalized
+from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
@@ -150,10 +150,12 @@ class Trainer:
     def _make_bc_term(self) -> BehaviourCloningTerm:
         """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
         method = self.cfg.method
-        demos = load_demos(method.demos, load_assets(self.cfg.objects), action_mode_name(self.cfg.env))
+        assets = load_assets(self.cfg.objects)
+        path = method.demos or cached_oracle_demos(self.cfg.env, assets, method.demos_per_object, report=log.info)
+        demos = load_demos(path, assets, action_mode_name(self.cfg.env))
         missing = [key for key in motor_inputs(self.cfg.agent.model) if key not in demos.frames.keys()]
         if missing:
-            raise DemoError(f"demonstrations {method.demos} lack {missing}, which agent.model.motor_inputs reads")
+            raise DemoError(f"demonstrations {path} lack {missing}, which agent.model.motor_inputs reads")
         for target, source in demos.source_of.items():
             if target != source:
                 log.info("DAPG: no demonstrations of %s, using those of %s", target, source)

@@ -59,7 +59,7 @@ def test_evaluate_trainer_writes_results_and_prints_the_summary_line(trained, ev
         yaws = [float(row["yaw_deg"]) for row in csv.DictReader(handle)]
     assert yaws == [0.0, 180.0]
     poses = np.load(trained.run_dir / "eval" / "final_poses.npz")
-    assert poses["joint_pos"].shape == (2, 30) and list(poses["object"]) == ["mug", "mug"]
+    assert poses["joint_pos"].shape == (2, 30) and list(poses["object"]) == ["mug_standin", "mug_standin"]
 
 
 def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
@@ -72,7 +72,7 @@ def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     lines = result.stdout.strip().splitlines()
     assert SUMMARY_LINE.match(lines[-1]), lines[-1]
-    assert any(line.startswith("mug") for line in lines) and any(line.startswith("overall") for line in lines)
+    assert any(line.startswith("mug_standin") for line in lines) and any(line.startswith("overall") for line in lines)
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["run"]["noise"] == "heavy" and results["run"]["trained_noise"] == "none"
     assert results["episodes"] == 3 and results["episodes_per_second"] > 0

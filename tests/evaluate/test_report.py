@@ -18,7 +18,7 @@ from dexvip.metrics import EpisodeResult, Protocol, summarize
 from dexvip.report import register_config, run
 
 PROTOCOL = Protocol(200, 50, 1.0, 50, 0.03, 45.0)
-OBJECTS = ("mug", "cup")
+OBJECTS = ("mug_standin", "cup_standin")  # the smoke run's object first
 EPISODES = 6
 FIGURES = ("training_curves.png", "metrics.png", "tsne.png", "robustness.png")
 
@@ -111,7 +111,7 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     assert "| touch | Functionality | – [–, –] | – | 0 | 2 |" in index
     # Comparisons stay within one noise setting.
     assert "| dexvip (noise heavy) | Success |" not in index
-    assert "| mug | 12 |" in index and "| cup | 12 |" in index
+    assert "| mug_standin | 12 |" in index and "| cup_standin | 12 |" in index
     # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
     assert re.search(r"^\| graff \| Success \| .* \| 2 \| 1 \|$", index, re.MULTILINE)
     assert "2 seeds x 12 episodes per cell" in index

@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from dexvip.sim import adroit_model
-from dexvip.sim.objects import LIBRARY, load_object
+from dexvip.sim.objects import load_object, object_set
 from dexvip.sim.task import SimulationError
 from dexvip.sim.world import load_assets, make_world
 from tests.conftest import compose_config, requires_render
@@ -36,7 +36,7 @@ def _box_asset(name="box", size=(0.06, 0.06, 0.12), drop=0.0):
 
 def test_all_27_objects_build_reset_and_run_without_warnings(world_all):
     env = world_all
-    assert len(env.task.objects.names) == len(LIBRARY) == 27
+    assert env.task.objects.names == object_set("all") and len(object_set("all")) == 27
     rng = np.random.default_rng(0)
     physics = env.physics
     compiled = physics.model.ptr

@@ -29,7 +29,7 @@ def demo_file(tmp_path_factory) -> Path:
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         cfg = compose("oracle")
     out = tmp_path_factory.mktemp("demos") / "demos.npz"
-    record(cfg, ["cup"], per_object=2, out=out, keep_failed=True)
+    record(cfg, [load_object("cup_standin")], per_object=2, out=out, keep_failed=True)
     return out
 
 
@@ -81,15 +81,45 @@ def test_a_demo_file_of_the_wrong_shape_stops_before_training(tmp_path):
 
 
 def test_objects_without_demos_borrow_the_most_similar_objects(demo_file):
-    demos = load_demos(demo_file, [load_object("cup"), load_object("wine_glass")])
-    assert demos.source_of == {"cup": "cup", "wine_glass": "cup"}
-    assert most_similar(load_object("spoon"), ["cup", "spatula", "apple"]) == "spatula"
+    demos = load_demos(demo_file, [load_object("cup_standin"), load_object("wine_glass")])
+    assert demos.source_of == {"cup_standin": "cup_standin", "wine_glass": "cup_standin"}
+    assert most_similar(load_object("spoon"), ["cup_standin", "spatula", "apple_standin"]) == "spatula"
     assert demos.frames["action"].shape[1] == 30
 
 
 def test_demos_of_another_action_mode_are_refused_naming_the_setting(demo_file):
     with pytest.raises(DemoError, match="absolute actions but env.action_mode=relative"):
-        load_demos(demo_file, [load_object("cup")], action_mode="relative")
+        load_demos(demo_file, [load_object("cup_standin")], action_mode="relative")
+
+
+def test_dapg_without_a_file_records_the_oracle_once_and_reuses_it(tmp_path, monkeypatch):
+    """method.demos=null: the first run records (only lifting demonstrations kept), later runs read the cache;
+    another world config is another cache entry."""
+    import dexvip.demos as demos_module
+
+    monkeypatch.setenv("DEXVIP_CACHE", str(tmp_path / "cache"))
+    cfg = compose_config("experiment=smoke", "method=dapg", "env.episode_steps=200", "env.action_mode=absolute")
+    assert cfg.method.demos is None
+    assets = [load_object("cup_standin")]
+    lines: list[str] = []
+    path = demos_module.cached_oracle_demos(cfg.env, assets, per_object=2, report=lines.append)
+    assert path.parent == tmp_path / "cache" / "demos" and path.is_file()
+    arrays = read_demo_file(path)
+    kept = len(arrays["objects"])
+    assert lines[0].startswith("DAPG: recording") and lines[1].split()[:2] == ["cup_standin", f"{kept}/2"]
+    assert list(arrays["objects"]) == ["cup_standin"] * kept and arrays["lifted"].all()  # only lifting ones
+
+    def no_recording(*args, **kwargs):
+        raise AssertionError("recorded again although the demonstrations are cached")
+
+    monkeypatch.setattr(demos_module, "record", no_recording)
+    assert demos_module.cached_oracle_demos(cfg.env, assets, per_object=2, report=lines.append) == path
+    with pytest.raises(AssertionError, match="recorded again"):
+        demos_module.cached_oracle_demos(cfg.env, assets, per_object=3)
+    other_world = compose_config("experiment=smoke", "env.episode_steps=200", "env.action_mode=absolute",
+                                 "env.physics.object_mass=0.5")
+    with pytest.raises(AssertionError, match="recorded again"):
+        demos_module.cached_oracle_demos(other_world.env, assets, per_object=2)
 
 
 def test_unknown_method_or_reward_is_one_line(tmp_path):

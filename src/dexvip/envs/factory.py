@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import numpy as np
 import torch
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
@@ -9,11 +12,18 @@ from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import make_noise_transforms
 from dexvip.envs.normalization import BatchVecNorm
 from dexvip.rewards import RewardFunction, make_reward_function
+from dexvip.sim.objects.library import stands_for
 from dexvip.sim.world import load_assets, make_world
 
 # Observations whose running mean and std the agent sees instead of raw values (m, rad, rad/s). Touch is
 # already 0/1 and images are scaled in the model.
 NORMALIZED_KEYS = ("joint_pos", "joint_vel", "hand_aff_dist", "ctrl_target", "aff_points")
+
+
+def object_target_poses(priors) -> Callable[[str], np.ndarray]:
+    """``name -> (30,)`` target pose of a world object from a priors file: a generated stand-in
+    (``cup_standin``) takes the prior of the object it stands for."""
+    return lambda name: priors.target_pose(stands_for(name))
 
 
 def make_reward(cfg, object_names) -> RewardFunction:
@@ -23,7 +33,7 @@ def make_reward(cfg, object_names) -> RewardFunction:
     if cfg.reward.pose:
         from dexvip.priors import load_priors
 
-        target_pose = load_priors(cfg.priors.path).target_pose
+        target_pose = object_target_poses(load_priors(cfg.priors.path))
         for name in object_names:
             target_pose(name)
     return make_reward_function(cfg.reward, target_pose)

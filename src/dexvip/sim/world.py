@@ -29,13 +29,13 @@ def object_specs(objects_cfg) -> list[str]:
 
 
 @functools.lru_cache(maxsize=8)
-def _load_assets(specs: tuple[str, ...]):
-    return tuple(load_object(spec) for spec in specs)
+def _load_assets(specs: tuple[str, ...], keep_frame: bool):
+    return tuple(load_object(spec, keep_frame=keep_frame) for spec in specs)
 
 
 def load_assets(objects_cfg, extra_scale: float = 1.0) -> tuple:
     """The ``ObjectAsset``s of an ``objects`` config (loaded once per process)."""
-    assets = _load_assets(tuple(object_specs(objects_cfg)))
+    assets = _load_assets(tuple(object_specs(objects_cfg)), bool(objects_cfg.get("keep_frame", False)))
     if extra_scale == 1.0:
         return assets
     # Uniform scaling about the object frame's origin keeps the object resting on z = 0.

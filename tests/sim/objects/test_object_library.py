@@ -1,4 +1,4 @@
-"""The 27 generated objects: geometry, affordance, physics, and the committed assets."""
+"""The 27 generated objects (11 others, 16 stand-ins): geometry, affordance, physics, and the committed assets."""
 
 from __future__ import annotations
 
@@ -12,8 +12,15 @@ from scipy.spatial import ConvexHull
 from dexvip.sim.objects import LIBRARY, ObjectError, library, library_dir, load_object, loader, object_set
 from dexvip.sim.objects import __main__ as cli
 from dexvip.sim.objects.asset import MAX_PIECE_VERTICES, MAX_PIECES
+from dexvip.sim.objects.library import CONTACTDB_OBJECTS, GENERATED, STANDINS
 
-BUILT = {name: library.build(name) for name in LIBRARY}
+BUILT = {name: library.build(name) for name in GENERATED}
+
+
+def generated(name: str) -> str:
+    """The generated library name of an object: its stand-in for a ContactDB object."""
+    return name + library.STANDIN_SUFFIX if name in CONTACTDB_OBJECTS else name
+
 
 # Which side of the object its handle is on (x of the affordance points' centre): ContactDB's conventions.
 HANDLE_SIDE = {
@@ -29,7 +36,7 @@ RAISED_HANDLES = {
 }
 
 
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", GENERATED)
 def test_pieces_are_convex_solid_and_small(name):
     asset = BUILT[name]
     assert 1 <= len(asset.pieces) <= MAX_PIECES
@@ -40,7 +47,7 @@ def test_pieces_are_convex_solid_and_small(name):
         assert 4 <= len(vertices) <= MAX_PIECE_VERTICES
 
 
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", GENERATED)
 def test_rests_on_table_centred_within_bounds(name):
     asset = BUILT[name]
     low, high = asset.bounds
@@ -50,7 +57,7 @@ def test_rests_on_table_centred_within_bounds(name):
     assert (asset.size >= 0.0149).all()  # nothing thinner than a finger can pinch
 
 
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", GENERATED)
 def test_affordance_points_on_outer_surface_of_region(name, union_distance, depth_inside):
     asset = BUILT[name]
     points = asset.affordance_points
@@ -67,24 +74,24 @@ def test_affordance_points_on_outer_surface_of_region(name, union_distance, dept
 
 @pytest.mark.parametrize("name", sorted(HANDLE_SIDE))
 def test_handle_side_follows_contactdb(name):
-    asset = BUILT[name]
+    asset = BUILT[generated(name)]
     assert np.sign(asset.affordance_points[:, 0].mean()) == HANDLE_SIDE[name]
 
 
 @pytest.mark.parametrize("name", FLAT_GRIPS)
 def test_flat_objects_are_thick_enough_at_the_grip(name):
-    asset = BUILT[name]
+    asset = BUILT[generated(name)]
     for i in asset.region_pieces:
         assert np.ptp(asset.pieces[i][:, 2]) >= 0.0145
 
 
 @pytest.mark.parametrize("name", sorted(RAISED_HANDLES))
 def test_lying_handles_are_raised(name):
-    asset = BUILT[name]
+    asset = BUILT[generated(name)]
     assert max(asset.pieces[i][:, 2].min() for i in asset.region_pieces) >= RAISED_HANDLES[name]
 
 
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", GENERATED)
 def test_settles_on_a_plane_as_a_free_body(name, mujoco_free_body):
     asset = BUILT[name]
     model = mujoco_free_body(asset.pieces, drop_height=0.005)
@@ -103,13 +110,19 @@ def test_settles_on_a_plane_as_a_free_body(name, mujoco_free_body):
 
 
 def test_object_sets():
-    assert len(object_set("all")) == 27 and set(object_set("all")) == set(LIBRARY)
-    assert len(object_set("contactdb")) == 16 and len(object_set("others")) == 11
+    assert len(object_set("all")) == 27 and set(object_set("all")) == set(CONTACTDB_OBJECTS + library.OTHER_OBJECTS)
+    assert object_set("contactdb") == CONTACTDB_OBJECTS and len(object_set("others")) == 11
     assert not set(object_set("contactdb")) & set(object_set("others"))
+    assert object_set("standins") == STANDINS and set(object_set("generated")) == set(GENERATED)
+    assert [library.stands_for(name) for name in STANDINS] == list(CONTACTDB_OBJECTS)
+    assert library.stands_for("bottle") == "bottle" and library.stands_for("bottle_standin") == "bottle_standin"
     assert set(object_set("quick")) <= set(LIBRARY) and 1 <= len(object_set("quick")) <= 5
     assert len(object_set("smoke")) == 1 and object_set("smoke")[0] in LIBRARY
+    assert len(LIBRARY) == len(set(LIBRARY)) == 43
     with pytest.raises(ObjectError, match="'tools'"):
         object_set("tools")
+    with pytest.raises(ObjectError, match="'cup' is not a generated"):
+        library.build("cup")
 
 
 def _tree(folder):
@@ -118,27 +131,27 @@ def _tree(folder):
 
 def test_generate_is_deterministic(tmp_path):
     for run in ("a", "b"):
-        assert cli.main(["generate", "--out", str(tmp_path / run), "mug", "scissors"]) == 0
+        assert cli.main(["generate", "--out", str(tmp_path / run), "mug_standin", "scissors_standin"]) == 0
     first, second = _tree(tmp_path / "a"), _tree(tmp_path / "b")
     assert sorted(first) == sorted(second) and len(first) == 2 + 18 + 16
     assert first == second
 
 
 def test_committed_assets_match_generator(tmp_path):
-    committed = library_dir()
+    committed = library_dir() / loader.GENERATED_SUBDIR
     assert committed.is_dir(), f"run: python -m dexvip.sim.objects generate (missing {committed})"
     assert cli.main(["generate", "--out", str(tmp_path)]) == 0
     generated, stored = _tree(tmp_path), _tree(committed)
     assert sorted(stored) == sorted(generated)
     differing = sorted(path for path in generated if generated[path] != stored[path])
-    assert not differing, f"assets/objects is stale; regenerate it: {differing[:5]}"
+    assert not differing, f"assets/objects/generated is stale; regenerate it: {differing[:5]}"
     assert sum(len(data) for data in stored.values()) < 5_000_000
 
 
 def test_library_object_loads_from_assets_as_built():
-    asset = load_object("mug")
-    built = BUILT["mug"]
-    assert asset.source == "generated" and asset.name == "mug" and asset.affordance_region == "handle"
+    asset = load_object("mug_standin")
+    built = BUILT["mug_standin"]
+    assert asset.source == "generated" and asset.name == "mug_standin" and asset.affordance_region == "handle"
     assert len(asset.pieces) == len(built.pieces)
     for loaded, expected in zip(asset.pieces, built.pieces):
         np.testing.assert_array_equal(loaded, expected)
@@ -150,14 +163,17 @@ def test_missing_asset_folder_builds_in_memory_and_says_so_once(tmp_path, monkey
     monkeypatch.setenv("DEXVIP_ASSETS", str(tmp_path))
     monkeypatch.setattr(loader, "_reported_missing", set())
     with caplog.at_level(logging.WARNING, logger="dexvip.sim.objects.loader"):
-        first = load_object("apple")
-        load_object("apple")
+        first = load_object("apple_standin")
+        load_object("apple_standin")
     messages = [record.getMessage() for record in caplog.records]
-    assert len(messages) == 1 and "'apple'" in messages[0] and "in memory" in messages[0]
-    np.testing.assert_array_equal(first.affordance_points, BUILT["apple"].affordance_points)
+    assert len(messages) == 1 and "'apple_standin'" in messages[0] and "in memory" in messages[0]
+    np.testing.assert_array_equal(first.affordance_points, BUILT["apple_standin"].affordance_points)
+    # The real objects cannot be built: a missing folder is a one-line error naming it.
+    with pytest.raises(ObjectError, match=r"ContactDB object 'apple'.*contactdb/apple.*DEXVIP_ASSETS"):
+        load_object("apple")
 
 
 def test_assets_are_read_only():
-    asset = BUILT["apple"]
+    asset = BUILT["apple_standin"]
     with pytest.raises(ValueError):
         asset.pieces[0][0, 0] = 1.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import shutil
@@ -16,40 +17,62 @@ from dexvip import paths
 from dexvip.sim.objects import CoacdSettings, ObjectError, library, load_object, meshes
 from dexvip.sim.objects.asset import MAX_PIECE_VERTICES, MAX_PIECES
 from dexvip.sim.objects.folder import write_folder
+from dexvip.sim.objects.library import CONTACTDB_OBJECTS
 
-CONTACTDB_NAMES = ("apple", "cup", "flashlight", "hammer", "knife", "mug", "pan", "scissors", "teapot", "toothbrush")
 # Cheap CoACD settings for small test meshes.
 FAST_COACD = CoacdSettings(threshold=0.1, resolution=500, preprocess_resolution=20, mcts_nodes=10,
                            mcts_iterations=30, mcts_max_depth=2)
 
 
-def _contact_points(folder: Path) -> np.ndarray:
-    """ContactDB contacts mapped independently of the loader: STL facet-vertex list in file order, times scale."""
+def _contact_points(folder: Path) -> tuple[np.ndarray, float]:
+    """ContactDB contacts mapped independently of the loader (STL facet-vertex list in file order, times scale),
+    and the height (m) that rests the folder's object on z = 0."""
     document = json.loads((folder / "object.json").read_text())
-    vertices = [trimesh.load(folder / p, process=False).vertices for p in document["pieces"]]
+    scale = np.asarray(document["scale"])
+    vertices = [trimesh.load(folder / p, process=False).vertices * scale for p in document["pieces"]]
     affordance = document["affordance"]
     points = [vertices[p][v] for p, v in zip(affordance["piece"], affordance["vertex"])]
-    return np.asarray(points) * np.asarray(document["scale"])
+    return np.asarray(points), -min(v[:, 2].min() for v in vertices)
 
 
-@pytest.mark.parametrize("name", CONTACTDB_NAMES)
-def test_contactdb_folder_loads_with_contacts_on_surface(name, contactdb_dir, union_distance, depth_inside):
+@pytest.mark.parametrize("name", CONTACTDB_OBJECTS)
+def test_contactdb_folder_loads_on_the_table_with_contacts_on_surface(
+    name, contactdb_dir, union_distance, depth_inside
+):
     folder = contactdb_dir / name
     asset = load_object(str(folder))
     assert asset.name == name and asset.source == str(folder) and asset.affordance_region == "human_contact"
     assert 1 <= len(asset.pieces) <= MAX_PIECES
     assert all(4 <= len(p) <= MAX_PIECE_VERTICES and ConvexHull(p).volume > 0 for p in asset.pieces)
-    assert abs(asset.bounds[0, 2]) < 0.003  # the folder's frame: resting on z = 0
-    contacts = _contact_points(folder)
+    contacts, lift = _contact_points(folder)
+    assert asset.bounds[0, 2] == pytest.approx(0.0, abs=1e-9)  # moved to rest on the table
+    # Moved straight up, by about the raw mesh's depth below z = 0 (exactly: by its collision hulls' depth).
+    same_xy = (asset.affordance_points[:, None, :2] == contacts[None, :, :2]).all(axis=-1)
+    shifts = np.unique((asset.affordance_points[:, None, 2] - contacts[None, :, 2])[same_xy])
+
+    def matches(shift: float) -> bool:
+        moved = contacts + [0.0, 0.0, shift]
+        return np.linalg.norm(asset.affordance_points[:, None] - moved[None], axis=-1).min(axis=1).max() < 1e-9
+
+    shift = next(c for c in shifts if matches(c))
+    assert abs(shift - lift) < 0.001
+    contacts = contacts + [0.0, 0.0, shift]
     sample = contacts[np.random.default_rng(0).choice(len(contacts), min(300, len(contacts)), replace=False)]
     for points in (asset.affordance_points, sample):
         assert union_distance(points, asset.pieces).max() < 0.003
         assert depth_inside(points, asset.pieces).max() < 0.003
-    assert asset.affordance_points.shape == (20, 3)
-    # every affordance point is one of the human contacts
-    gaps = np.linalg.norm(asset.affordance_points[:, None] - contacts[None], axis=-1).min(axis=1)
-    assert gaps.max() < 1e-9
+    assert asset.affordance_points.shape == (20, 3)  # and each is one of the human contacts (matches above)
     assert asset.region_pieces
+
+
+def test_keep_frame_keeps_a_folder_frame_and_refuses_one_below_the_table(contactdb_dir):
+    kept = load_object(str(contactdb_dir / "cup"), keep_frame=True)  # lowest point 1.1 mm below z = 0
+    placed = load_object(str(contactdb_dir / "cup"))
+    lift = placed.bounds[0, 2] - kept.bounds[0, 2]
+    assert 0.0005 < lift < 0.002
+    np.testing.assert_allclose(kept.affordance_points + [0.0, 0.0, lift], placed.affordance_points, atol=1e-12)
+    with pytest.raises(ObjectError, match=r"object 'light_bulb' \(.*light_bulb/object.json\).*47\.4 mm below the table"):
+        load_object(str(contactdb_dir / "light_bulb"), keep_frame=True)
 
 
 def _l_shape(path: Path) -> Path:
@@ -86,6 +109,11 @@ def test_mesh_file_is_decomposed_placed_and_cached(tmp_path, monkeypatch, caplog
     assert len(again.pieces) == len(asset.pieces)
     for a, b in zip(again.pieces, asset.pieces):
         np.testing.assert_array_equal(a, b)
+    # keep_frame: the same pieces where the file has them (the L was drawn around (0.3, -0.2, 0.5))
+    kept = load_object(str(path), coacd_settings=FAST_COACD, cache=cache, keep_frame=True)
+    file_low = np.asarray(trimesh.load(path, force="mesh").vertices).min(axis=0)
+    np.testing.assert_allclose(kept.bounds[0], file_low, atol=1e-3)
+    np.testing.assert_allclose(kept.bounds, asset.bounds + (kept.bounds[0] - asset.bounds[0]), atol=1e-9)
 
 
 def test_unreadable_cache_is_reported_and_recomputed(tmp_path, caplog):
@@ -131,7 +159,7 @@ def test_mesh_affordance_from_vertices_and_points_file(tmp_path):
 def phone_folder(tmp_path) -> Path:
     """A small valid ContactDB-format folder (the generated phone) with ContactDB-style contact indices."""
     folder = tmp_path / "phone"
-    write_folder(library.build("cell_phone"), folder)
+    write_folder(dataclasses.replace(library.build("cell_phone_standin"), name="cell_phone"), folder)
     document = json.loads((folder / "object.json").read_text())
     document["affordance"] = {"piece": [0, 0, 0, 0], "vertex": [0, 1, 2, 3]}
     (folder / "object.json").write_text(json.dumps(document))
@@ -213,11 +241,14 @@ def test_missing_affordance_field(phone_folder):
 
 
 def test_corrupt_library_asset_is_an_error_not_a_silent_rebuild(tmp_path, monkeypatch):
-    shutil.copytree(paths.assets_dir() / "objects" / "mug", tmp_path / "objects" / "mug")
-    (tmp_path / "objects" / "mug" / "pieces" / "3.stl").write_bytes(b"\x00" * 10)
+    for name in ("mug_standin", "mug"):
+        kind = "contactdb" if name == "mug" else "generated"
+        shutil.copytree(paths.assets_dir() / "objects" / kind / name, tmp_path / "objects" / kind / name)
+        (tmp_path / "objects" / kind / name / "pieces" / "3.stl").write_bytes(b"\x00" * 10)
     monkeypatch.setenv("DEXVIP_ASSETS", str(tmp_path))
-    with pytest.raises(ObjectError, match=r"'mug'.*3\.stl"):
-        load_object("mug")
+    for name in ("mug_standin", "mug"):
+        with pytest.raises(ObjectError, match=rf"'{name}'.*{name}/pieces/3\.stl"):
+            load_object(name)
 
 
 def test_mesh_vertex_index_out_of_range(tmp_path):

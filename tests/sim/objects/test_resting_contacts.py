@@ -1,4 +1,4 @@
-"""Library objects at rest touch the table through their support pieces only (contacts dominate step cost)."""
+"""Generated objects at rest touch the table through their support pieces only (contacts dominate step cost)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from dexvip.sim.objects import LIBRARY, library
+from dexvip.sim.objects import library
 
 # MuJoCo makes at most 4 contacts per convex piece lying flat on the table.
 CONTACTS_PER_PIECE = 4
@@ -19,7 +19,7 @@ SUPPORT_PIECES = {
 CLEARANCE = 0.002
 
 
-@pytest.mark.parametrize("name", LIBRARY)
+@pytest.mark.parametrize("name", library.GENERATED)
 def test_rests_on_its_support_pieces_only(name, mujoco_free_body):
     asset = library.build(name)
     model = mujoco_free_body(asset.pieces, drop_height=0.002)
@@ -30,9 +30,9 @@ def test_rests_on_its_support_pieces_only(name, mujoco_free_body):
     contacts = data.contact[: data.ncon]
     assert all(0 in pair for pair in contacts.geom)  # every contact is with the table (geom 0)
     touching = {int(max(pair)) - 1 for pair in contacts.geom}  # piece i is geom i + 1
-    supports = SUPPORT_PIECES.get(name, 1)
+    supports = SUPPORT_PIECES.get(library.stands_for(name), 1)
     assert len(touching) <= supports
     assert data.ncon <= CONTACTS_PER_PIECE * supports
-    assert data.ncon <= (12 if name == "scissors" else 8)
+    assert data.ncon <= (12 if library.stands_for(name) == "scissors" else 8)
     near_table = {i for i, vertices in enumerate(asset.pieces) if vertices[:, 2].min() < CLEARANCE}
     assert near_table == touching  # no other piece grazes the table

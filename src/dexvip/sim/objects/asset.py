@@ -24,6 +24,8 @@ MIN_PIECE_VOLUME = 1e-9  # m^3 (1 mm^3): below this a piece is degenerate (flat 
 NUM_AFFORDANCE_POINTS = 20  # GRAFF / DexVIP Supp. F: M = 20 affordance points
 # Surface facing the table within this height cannot be touched, so it is not part of an affordance region.
 TABLE_CONTACT_HEIGHT = 0.005  # m
+# A file frame kept as it is (keep_frame) may put the object's lowest point at most this far below z = 0.
+FRAME_TOLERANCE = 0.002  # m (the world's default env.max_initial_penetration)
 
 
 class ObjectError(UserError):
@@ -64,6 +66,27 @@ class ObjectAsset:
         """(3,) extent along x, y, z in metres."""
         low, high = self.bounds
         return high - low
+
+
+def table_offset(vertices: np.ndarray, keep_frame: bool, centre_xy: bool, what: str) -> np.ndarray:
+    """(3,) translation (m) that rests the object whose vertices (N, 3) are given on the table, z = 0.
+
+    The lowest vertex goes to z = 0, and with ``centre_xy`` the bounding box's centre to x = y = 0. With
+    ``keep_frame`` the file's frame is kept (zero offset), and an object reaching more than ``FRAME_TOLERANCE``
+    below z = 0 is an error naming ``what``.
+    """
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    if keep_frame:
+        if low[2] < -FRAME_TOLERANCE:
+            raise ObjectError(
+                f"{what}: its lowest point is {-low[2] * 1000:.1f} mm below the table (z = 0) in its file's frame; "
+                "load it without keep_frame to rest it on the table"
+            )
+        return np.zeros(3)
+    offset = np.array([0.0, 0.0, -low[2]])
+    if centre_xy:
+        offset[:2] = -(low[:2] + high[:2]) / 2.0
+    return offset
 
 
 def convex_piece(points: np.ndarray, what: str, max_vertices: int = MAX_PIECE_VERTICES) -> np.ndarray:

@@ -1,4 +1,6 @@
-"""The 27 objects of the paper (Sec. 3.2), built by the project from convex primitives at real-world size.
+"""The objects of the paper (Sec. 3.2): the 16 real ContactDB objects, shipped in ``assets/objects/contactdb``,
+and 27 objects this project builds from convex primitives at real-world size: the 11 others of the paper and a
+stand-in for each ContactDB object (``<name>_standin``), shipped in ``assets/objects/generated``.
 
 Sizes are metres. Each builder works in a convenient frame; ``build`` then moves the object so its bounding
 box is centred on the origin in x/y and it rests on z = 0 (the OBJECT frame), rounds vertices to float32 (what
@@ -37,7 +39,11 @@ CONTACTDB_OBJECTS = (
 OTHER_OBJECTS = (
     "bottle", "bowl", "jug", "kettle", "ladle", "saucepan", "screwdriver", "spatula", "spoon", "wine_glass", "wrench",
 )
-LIBRARY = CONTACTDB_OBJECTS + OTHER_OBJECTS
+# A generated stand-in is named after the ContactDB object it stands for, with this suffix.
+STANDIN_SUFFIX = "_standin"
+STANDINS = tuple(name + STANDIN_SUFFIX for name in CONTACTDB_OBJECTS)
+GENERATED = OTHER_OBJECTS + STANDINS
+LIBRARY = CONTACTDB_OBJECTS + GENERATED
 
 SURFACE_SAMPLES = 4000  # candidate points on the region's surface before farthest-point sampling
 AFFORDANCE_DECIMALS = 6  # affordance points are stored to the micrometre
@@ -466,14 +472,22 @@ def wrench() -> Design:
     return design
 
 
-_BUILDERS: dict[str, Callable[[], Design]] = {name: globals()[name] for name in LIBRARY}
+_BUILDERS: dict[str, Callable[[], Design]] = {name: globals()[name] for name in CONTACTDB_OBJECTS + OTHER_OBJECTS}
+
+
+def stands_for(name: str) -> str:
+    """The object a library name stands for: ``cup`` for the stand-in ``cup_standin``, else the name itself
+    (a stand-in shares its object's hand-pose prior)."""
+    base = name.removesuffix(STANDIN_SUFFIX)
+    return base if name in STANDINS else name
 
 
 def build(name: str) -> ObjectAsset:
-    """Build library object ``name`` in its object frame (centred in x/y, resting on z = 0)."""
-    if name not in _BUILDERS:
-        raise ObjectError(f"unknown library object '{name}' (library: {', '.join(LIBRARY)})")
-    design = _BUILDERS[name]()
+    """Build generated library object ``name`` in its object frame (centred in x/y, resting on z = 0)."""
+    if name not in GENERATED:
+        raise ObjectError(f"'{name}' is not a generated library object (generated: {', '.join(GENERATED)})")
+    builder = stands_for(name)
+    design = _BUILDERS[builder]()
     stacked = np.concatenate([points for _, points in design.parts])
     low, high = stacked.min(axis=0), stacked.max(axis=0)
     offset = np.array([-(low[0] + high[0]) / 2.0, -(low[1] + high[1]) / 2.0, -low[2]])
@@ -482,7 +496,7 @@ def build(name: str) -> ObjectAsset:
         for i, (tag, points) in enumerate(design.parts)
     )
     region = tuple(i for i, (tag, _) in enumerate(design.parts) if tag == design.region)
-    samples, normals = exposed_surface_samples(pieces, region, SURFACE_SAMPLES, seed=zlib.crc32(name.encode()))
+    samples, normals = exposed_surface_samples(pieces, region, SURFACE_SAMPLES, seed=zlib.crc32(builder.encode()))
     if design.keep is not None:
         keep = design.keep(samples - offset, normals)
         samples = samples[keep]
@@ -494,18 +508,21 @@ def build(name: str) -> ObjectAsset:
 
 
 OBJECT_SETS: dict[str, tuple[str, ...]] = {
-    "all": LIBRARY,
+    "all": CONTACTDB_OBJECTS + OTHER_OBJECTS,
     "contactdb": CONTACTDB_OBJECTS,
     "others": OTHER_OBJECTS,
-    # The three objects the scripted oracle lifts most reliably (at 29 of 30 yaws, README): graspable in this
-    # world with the paper's 1 kg mass, so a short run can succeed on them.
-    "quick": ("cup", "door_knob", "light_bulb"),
-    "smoke": ("mug",),
+    "standins": STANDINS,
+    "generated": GENERATED,
+    # Three stand-ins the scripted oracle lifts at 29 of 30 yaws (README): graspable in this world with the
+    # paper's 1 kg mass, so a short run can succeed on them.
+    "quick": ("cup_standin", "door_knob_standin", "light_bulb_standin"),
+    "smoke": ("mug_standin",),
 }
 
 
 def object_set(name: str) -> tuple[str, ...]:
-    """Library object names of a named set: all (27), contactdb (16), others (11), quick (3), smoke (1)."""
+    """Library object names of a named set: all (27: contactdb + others), contactdb (16 real), others (11),
+    standins (16), generated (27: others + standins), quick (3), smoke (1)."""
     if name not in OBJECT_SETS:
         raise ObjectError(f"unknown object set '{name}' (known: {', '.join(OBJECT_SETS)})")
     return OBJECT_SETS[name]

@@ -31,6 +31,7 @@ from dexvip.sim.objects.asset import (
     convex_piece,
     merge_to_limit,
     pieces_near,
+    table_offset,
 )
 from dexvip.sim.objects.folder import read_mesh
 
@@ -114,8 +115,10 @@ def import_mesh(
     affordance_vertices=None,
     coacd_settings: CoacdSettings = CoacdSettings(),
     cache: Path | None = None,
+    keep_frame: bool = False,
 ) -> ObjectAsset:
-    """A mesh file as an object, decomposed into convex pieces.
+    """A mesh file as an object, decomposed into convex pieces, scaled, and placed: its bounding box centred on
+    x = y = 0 with its lowest point on the table (z = 0), or in the file's frame with ``keep_frame``.
 
     affordance_points: (N, 3) points in the mesh file's frame and units (before ``scale`` and placement), as an
     array or a ``.npy`` / whitespace-separated text file. affordance_vertices: indices into the file's vertices as
@@ -133,8 +136,7 @@ def import_mesh(
     raw = np.asarray(stored.vertices)
     mesh = trimesh.Trimesh(stored.vertices, stored.faces)  # vertices merged: what CoACD and surface sampling want
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    low, high = np.asarray(mesh.vertices).min(axis=0) * scale, np.asarray(mesh.vertices).max(axis=0) * scale
-    offset = np.array([-(low[0] + high[0]) / 2.0, -(low[1] + high[1]) / 2.0, -low[2]])
+    offset = table_offset(np.asarray(mesh.vertices) * scale, keep_frame, centre_xy=True, what=f"{what} ({path})")
     hulls = decomposition(path, digest, mesh, coacd_settings, cache)
     pieces = []
     for i, hull in enumerate(hulls):
