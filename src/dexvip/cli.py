@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import re
 import sys
 from collections.abc import Callable
@@ -44,7 +45,22 @@ def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None 
 
     prepare_argv()
     register_schemas(schemas or {})
-    hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(task)()
+    hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(one_line_errors(task))()
+
+
+def one_line_errors(task: Callable) -> Callable:
+    """``task`` with a ``UserError`` (bad input: a file, key or object at fault) ending the program with its
+    one-line message instead of a traceback."""
+    from dexvip.errors import UserError
+
+    @functools.wraps(task)
+    def wrapped(cfg):
+        try:
+            return task(cfg)
+        except UserError as error:
+            raise SystemExit(f"error: {error}") from None
+
+    return wrapped
 
 
 def register_schemas(schemas: dict[str, type]) -> None:

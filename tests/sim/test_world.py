@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 import time
 
 import numpy as np
 import pytest
 import trimesh
 
+from dexvip import paths
 from dexvip.sim import adroit_model
 from dexvip.sim.objects import load_object, object_set
 from dexvip.sim.task import SimulationError
@@ -153,6 +156,30 @@ def test_an_object_starting_inside_the_table_is_an_error_naming_it(cfg):
     env = make_world(cfg.env, cfg.obs, [_box_asset(name="sunken_box", drop=0.01)], seed=0)
     with pytest.raises(SimulationError, match="sunken_box"):
         env.reset()
+
+
+def test_an_object_too_large_for_the_table_is_an_error_naming_it(cfg):
+    """A 70 cm wide object (a mesh in the wrong units, say) would cross the rim at some yaw; 60 cm fits."""
+    with pytest.raises(SimulationError, match=r"'wide_box'.*49\.5 cm from its centre.*44\.0 cm.*units or scale"):
+        make_world(cfg.env, cfg.obs, [_box_asset(name="wide_box", size=(0.7, 0.7, 0.05))], seed=0)
+    make_world(cfg.env, cfg.obs, [_box_asset(name="wide_box", size=(0.6, 0.6, 0.05))], seed=0)
+
+
+def test_objects_off_the_table_in_their_files_are_placed_or_refused_in_one_line(tmp_path, shared_data):
+    """The real light bulb lies centred on the origin in its folder: loaded as is it rests on the table; with
+    objects.keep_frame=true the command stops with one line naming the file, before any episode."""
+    folder = shared_data / "contactdb" / "light_bulb"
+    command = [sys.executable, "-m", "dexvip.sim.oracle", "objects=custom", f"objects.contactdb_dirs=[{folder}]",
+               "yaws=1", "env.episode_steps=20"]
+    placed = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=paths.repo_root())
+    assert placed.returncode == 0, placed.stderr[-2000:]
+    assert placed.stdout.splitlines()[-1].endswith("(0/1 objects lifted at least once)")
+    kept = subprocess.run([*command, "objects.keep_frame=true"], capture_output=True, text=True, timeout=300,
+                          cwd=paths.repo_root())
+    assert kept.returncode != 0 and "Traceback" not in kept.stderr
+    last = kept.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: object 'light_bulb'") and f"{folder}/object.json" in last
+    assert "47.4 mm below the table" in last
 
 
 def test_an_object_falling_through_the_table_is_an_error_naming_it(cfg):

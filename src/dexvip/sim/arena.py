@@ -6,6 +6,10 @@ import dataclasses
 
 from dm_control import composer, mjcf
 
+TABLE_HALF_WIDTH = 0.45  # m: the table top spans [-0.45, 0.45] in x and y, its top at z = 0
+RIM_HEIGHT = 0.04  # m
+RIM_THICKNESS = 0.01  # m: half-thickness of the rim boxes centred on the table's edges
+
 
 @dataclasses.dataclass(frozen=True)
 class ContactSolver:
@@ -59,12 +63,12 @@ class TableArena(composer.Arena):
         # 20 cm thick: an object pressed into a box past its mid-plane is pushed out of the far side. A light
         # bulb fell through the former 5 cm top once in a training run (at ~1M frames, the hand pressing down).
         self._table_top = self._table.add(
-            "geom", name="table_top", type="box", size=(0.45, 0.45, 0.1), pos=(0, 0, -0.1),
+            "geom", name="table_top", type="box", size=(TABLE_HALF_WIDTH, TABLE_HALF_WIDTH, 0.1), pos=(0, 0, -0.1),
             friction=table_friction, material=table_material,
         )
         # A low rim along the table's edges keeps a pushed object on the table: an object that falls to the
         # floor makes the affordance distance (and so R_aff) grow without bound and derails learning.
-        half, rim_height, rim_thickness = 0.45, 0.04, 0.01
+        half, rim_height, rim_thickness = TABLE_HALF_WIDTH, RIM_HEIGHT, RIM_THICKNESS
         for i, (x, y, sx, sy) in enumerate(
             ((half, 0, rim_thickness, half), (-half, 0, rim_thickness, half), (0, half, half, rim_thickness), (0, -half, half, rim_thickness))
         ):

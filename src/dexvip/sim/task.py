@@ -20,7 +20,7 @@ from dm_control.composer.observation import observable
 from scipy.spatial.distance import cdist
 
 from dexvip.errors import UserError
-from dexvip.sim.arena import ContactSolver, TableArena
+from dexvip.sim.arena import RIM_THICKNESS, TABLE_HALF_WIDTH, ContactSolver, TableArena
 from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics, ObjectSet
 from dexvip.sim.vision import EgocentricVision
@@ -107,6 +107,18 @@ class StepQuantities:
     joint_vel: np.ndarray  # (30,)
 
 
+def check_fits_on_table(asset, position: tuple[float, float]) -> None:
+    """An object at ``position`` (world x/y, m) must stay inside the table's rim at every yaw; else a one-line
+    error naming it (a mesh in millimetres, say, or a wrong ``scale``)."""
+    reach = float(np.linalg.norm(np.concatenate(asset.pieces)[:, :2], axis=1).max())
+    free = TABLE_HALF_WIDTH - RIM_THICKNESS - float(np.abs(position).max())
+    if reach > free:
+        raise SimulationError(
+            f"object '{asset.name}' ({asset.source}) reaches {reach * 100:.1f} cm from its centre, more than the "
+            f"{free * 100:.1f} cm from the table's centre to its rim: check its units or scale"
+        )
+
+
 class GraspTask(composer.Task):
     """Grasp and lift one object of a set with the Adroit (paper Sec. 3.1)."""
 
@@ -122,6 +134,8 @@ class GraspTask(composer.Task):
         reward_fn: Callable[[StepQuantities], float] | None = None,
     ):
         self._config = config
+        for asset in assets:
+            check_fits_on_table(asset, config.object_position)
         self._arena = TableArena(table_friction=table_friction)
         self._hand = AdroitHand(physics=hand_physics, camera=camera)
         self._arena.attach(self._hand)
