@@ -21,7 +21,7 @@ mocap demonstrations were recorded by GRAFF's authors in VR). Objects without de
 the most similar object that has some (the paper's rule, made concrete): the object whose sorted bounding-box
 extents are nearest in log scale, with the same affordance-region label preferred (a mismatch adds 1).
 
-    python -m dexvip.demos record [--objects contactdb] [--per-object 25] [--out assets/demos/oracle_demos.npz]
+    python -m dexvip.demos record [--objects all] [--per-object 25] [--out oracle_demos.npz]
 
 ``method=dapg`` without a ``method.demos`` file records the oracle's demonstrations of the run's objects on
 first use (``method.demos_per_object`` each, in the run's world and action mode; only those that lift are kept)
@@ -251,9 +251,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dexvip.demos", description="DAPG demonstrations from the oracle")
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("record", help="record oracle demonstrations")
-    rec.add_argument("--objects", default="contactdb", help="object set (conf/objects) or comma-separated names")
+    rec.add_argument("--objects", default="all", help="object set (conf/objects) or comma-separated names")
     rec.add_argument("--per-object", type=int, default=25)
-    rec.add_argument("--out", type=Path, default=Path(os.environ.get("DEXVIP_ASSETS", "assets")) / "demos" / "oracle_demos.npz")
+    rec.add_argument("--out", type=Path, default=Path("oracle_demos.npz"))
     rec.add_argument("--keep-failed", action="store_true", help="keep demonstrations that did not lift")
     args = parser.parse_args(argv)
     from hydra import compose, initialize_config_dir

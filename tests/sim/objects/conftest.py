@@ -51,6 +51,19 @@ def free_body_model(pieces, drop_height: float) -> mujoco.MjModel:
     return spec.compile()
 
 
+def settle_free_body(pieces, drop_height: float = 0.005, seconds: float = 1.5):
+    """Drop the pieces' free body (``free_body_model``) and simulate ``seconds``; returns the model, the data
+    and the lowest vertex height (m) at the end, after checking that MuJoCo raised no warning."""
+    model = free_body_model(pieces, drop_height)
+    data = mujoco.MjData(model)
+    for _ in range(int(seconds / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
+    rotation = data.xmat[1].reshape(3, 3)
+    lowest = min((vertices @ rotation.T + data.xpos[1])[:, 2].min() for vertices in pieces)
+    return model, data, lowest
+
+
 @pytest.fixture
 def contactdb_dir() -> Path:
     if not CONTACTDB_DIR.is_dir():
@@ -71,3 +84,8 @@ def depth_inside():
 @pytest.fixture(scope="session")
 def mujoco_free_body():
     return free_body_model
+
+
+@pytest.fixture(scope="session")
+def settled_free_body():
+    return settle_free_body

@@ -3,7 +3,6 @@ and that they behave as objects of the world."""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -78,15 +77,8 @@ def test_conversion_command_reproduces_the_shipped_files(contactdb_dir, tmp_path
 
 
 @pytest.mark.parametrize("name", CONTACTDB_OBJECTS)
-def test_stands_on_a_plane_as_a_free_body(name, mujoco_free_body):
+def test_stands_on_a_plane_as_a_free_body(name, settled_free_body):
     """Dropped from 5 mm at the world's 1 kg, the object settles without sinking or spinning away."""
-    asset = LOADED[name]
-    model = mujoco_free_body(asset.pieces, drop_height=0.005)
-    data = mujoco.MjData(model)
-    for _ in range(int(1.5 / model.opt.timestep)):
-        mujoco.mj_step(model, data)
-    assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
-    rotation = data.xmat[1].reshape(3, 3)
-    lowest = min((vertices @ rotation.T + data.xpos[1])[:, 2].min() for vertices in asset.pieces)
+    _, data, lowest = settled_free_body(LOADED[name].pieces)
     assert lowest > -0.002
     assert np.abs(data.qvel).max() < 0.05

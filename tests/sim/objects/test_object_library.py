@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 
-import mujoco
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -92,16 +91,9 @@ def test_lying_handles_are_raised(name):
 
 
 @pytest.mark.parametrize("name", GENERATED)
-def test_settles_on_a_plane_as_a_free_body(name, mujoco_free_body):
-    asset = BUILT[name]
-    model = mujoco_free_body(asset.pieces, drop_height=0.005)
-    data = mujoco.MjData(model)
-    for _ in range(int(1.5 / model.opt.timestep)):
-        mujoco.mj_step(model, data)
-    assert all(data.warning[i].number == 0 for i in range(len(data.warning)))
+def test_settles_on_a_plane_as_a_free_body(name, settled_free_body):
+    model, data, lowest = settled_free_body(BUILT[name].pieces)
     assert model.body_mass[1] == pytest.approx(1.0)
-    rotation = data.xmat[1].reshape(3, 3)
-    lowest = min((vertices @ rotation.T + data.xpos[1])[:, 2].min() for vertices in asset.pieces)
     assert lowest > -0.002  # did not sink into or fall through the plane
     assert abs(data.qpos[2]) < 0.002  # came to rest at its canonical height: nothing tipped over
     tilt = np.degrees(2.0 * np.arccos(min(1.0, abs(data.qpos[3]))))
