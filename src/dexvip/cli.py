@@ -42,7 +42,9 @@ def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None 
     import hydra
 
     from dexvip import paths
+    from dexvip.warning_filters import ignore_unavoidable_warnings
 
+    ignore_unavoidable_warnings()
     prepare_argv()
     register_schemas(schemas or {})
     hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(one_line_errors(task))()

@@ -35,7 +35,6 @@ import logging
 import math
 import multiprocessing
 import time
-import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import field
@@ -64,6 +63,8 @@ from dexvip.metrics import (
     summarize,
     summarize_by_object,
 )
+from dexvip.seeds import EVALUATION_SEED_OFFSET, derived_seed
+from dexvip.warning_filters import ignore_unavoidable_warnings
 
 log = logging.getLogger("dexvip.evaluate")
 
@@ -153,11 +154,6 @@ def episode_schedule(
         if not selected or name in selected
         for k, yaw in enumerate(yaws)
     ]
-
-
-def batch_seed(seed: int, batch: int) -> int:
-    """The seed of batch ``batch`` of an evaluation with seed ``seed`` (distinct across both)."""
-    return (seed * 1_000_003 + batch * 7_919 + 12_345) % (2**31 - 1)
 
 
 # ----- environment ----------------------------------------------------------------------------------------
@@ -454,23 +450,22 @@ def run_batches(
 ) -> list[EpisodeRecord]:
     """Build one env and run the numbered ``batches`` in it, each seeded from (``seed``, its number)."""
     cfg = OmegaConf.create(settings.cfg)
-    with warnings.catch_warnings():
-        # Per-world statistics are what training used; TorchRL flags that layout as experimental.
-        warnings.filterwarnings("ignore", message="Support of VecNormV2 for containers with non-empty batch-size")
-        env = build_env(cfg, protocol, worlds, seed, settings.observation_stats, settings.object_scale,
-                        settings.object_mass)
-        try:
-            records = []
-            for number, specs in batches:
-                env.set_seed(batch_seed(seed, number))
-                torch.manual_seed(batch_seed(seed, number))
-                records += run_batch(env, policy, specs, protocol, posture, video, video_dir)
-            return records
-        finally:
-            env.close()
+    env = build_env(cfg, protocol, worlds, seed, settings.observation_stats, settings.object_scale,
+                    settings.object_mass)
+    try:
+        records = []
+        for number, specs in batches:
+            batch_seed = derived_seed(seed, number, EVALUATION_SEED_OFFSET)
+            env.set_seed(batch_seed)
+            torch.manual_seed(batch_seed)
+            records += run_batch(env, policy, specs, protocol, posture, video, video_dir)
+        return records
+    finally:
+        env.close()
 
 
 def _worker(args) -> list[EpisodeRecord]:
+    ignore_unavoidable_warnings()
     torch.set_num_threads(1)
     return run_batches(*args)
 

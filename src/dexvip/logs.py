@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
+
+from dexvip.errors import UserError
 
 
 class MetricsLog:
@@ -14,6 +17,23 @@ class MetricsLog:
     def __init__(self, run_dir: Path, logger_cfg, run_name: str):
         self.path = run_dir / "metrics.jsonl"
         self._logger = make_logger(logger_cfg, run_dir, run_name)
+
+    def drop_after(self, frames: int) -> None:
+        """Drop the records logged after ``frames`` frames, and a torn line: a run resumed from its checkpoint
+        at ``frames`` logs them again. The file is replaced in one step, so a kill meanwhile keeps the old one."""
+        if not self.path.exists():
+            return
+        kept = []
+        for line in self.path.read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if record["frames"] <= frames:
+                kept.append(line + "\n")
+        partial = self.path.with_name(self.path.name + ".partial")
+        partial.write_text("".join(kept))
+        os.replace(partial, self.path)
 
     def write(self, record: dict[str, Any]) -> None:
         clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in record.items()}
@@ -62,5 +82,5 @@ def make_logger(logger_cfg, run_dir: Path, run_name: str):
 
             return TensorboardLogger(exp_name=run_name, log_dir=str(run_dir / "logs"))
         except ImportError as error:
-            raise SystemExit("logger=tensorboard needs tensorboard: pip install -e '.[tensorboard]'") from error
-    raise SystemExit(f"logger.backend: unknown backend '{backend}' (csv, wandb, tensorboard)")
+            raise UserError("logger=tensorboard needs tensorboard: pip install -e '.[tensorboard]'") from error
+    raise UserError(f"logger.backend: unknown backend '{backend}' (csv, wandb, tensorboard)")

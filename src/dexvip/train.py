@@ -42,16 +42,16 @@ from dexvip.envs.factory import make_env
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
+from dexvip.seeds import derived_seed
 from dexvip.sim.world import action_mode_name, load_assets
+from dexvip.warning_filters import ignore_unavoidable_warnings
+
+# At import: a spawned collector process imports this module (as __mp_main__) before TorchRL's collectors.
+ignore_unavoidable_warnings()
 
 log = logging.getLogger("dexvip.train")
 
 CHECKPOINT_NAME = "checkpoints/last.pt"
-
-
-def iteration_seed(seed: int, iteration: int) -> int:
-    """The seed of iteration ``iteration`` of a run with seed ``seed`` (distinct across both)."""
-    return (seed * 1_000_003 + iteration * 7_919) % (2**31 - 1)
 
 
 def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: bool, transform_state: dict | None):
@@ -105,7 +105,7 @@ class Trainer:
         collector = cfg.collector
         worlds = collector.workers * collector.worlds_per_worker
         if collector.frames_per_batch % worlds:
-            raise SystemExit(
+            raise UserError(
                 f"collector.frames_per_batch={collector.frames_per_batch} must be a multiple of "
                 f"collector.workers * collector.worlds_per_worker = {worlds}"
             )
@@ -113,9 +113,11 @@ class Trainer:
             raise UserError(f"collector.physics_threads={collector.physics_threads}: must be >= 1")
         minibatches = cfg.agent.ppo.minibatches
         if collector.frames_per_batch % minibatches:
-            raise SystemExit(
+            raise UserError(
                 f"agent.ppo.minibatches={minibatches} must divide collector.frames_per_batch={collector.frames_per_batch}"
             )
+        if cfg.device != "cpu" and not torch.cuda.is_available():
+            raise UserError(f"device={cfg.device}: CUDA is not available here (use device=cpu)")
         state = self._load_resume_state() if cfg.resume else None
         torch.manual_seed(cfg.seed)
         # One worker: the worlds are stepped in this process and a resumed run continues bit-exactly.
@@ -131,8 +133,6 @@ class Trainer:
         )
         self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
-        if cfg.device != "cpu" and not torch.cuda.is_available():
-            raise SystemExit(f"device={cfg.device}: CUDA is not available here (use device=cpu)")
         self.loss.to(cfg.device)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.agent.ppo.lr)
         self.frames = 0
@@ -145,6 +145,9 @@ class Trainer:
             self._resume_env_state = copy.deepcopy(state["env_transform"])
         self.bc_term = self._make_bc_term() if cfg.method.bc_weight_initial > 0 else None
         self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
+        if cfg.resume:
+            # A hard kill leaves the records logged after the last checkpoint, which this run logs again.
+            self.metrics.drop_after(self.frames)
         self._stop_signal: int | None = None
 
     def _make_bc_term(self) -> BehaviourCloningTerm:
@@ -224,7 +227,7 @@ class Trainer:
 
     # ----- loop ---------------------------------------------------------------------------------------
     def _reseed(self) -> None:
-        seed = iteration_seed(self.cfg.seed, self.iteration)
+        seed = derived_seed(self.cfg.seed, self.iteration)
         if self.in_process:
             self.env.set_seed(seed)
         torch.manual_seed(seed)

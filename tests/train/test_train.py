@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,10 @@ import pytest
 import torch
 
 from dexvip.checkpoint import load_checkpoint
+from dexvip.errors import UserError
+from dexvip.logs import MetricsLog, read_metrics
+from dexvip.train import Trainer
+from tests.conftest import compose_config
 
 REPO = Path(__file__).resolve().parents[2]
 # Fields that depend on the machine's speed, not on the data.
@@ -91,6 +96,48 @@ def test_seed_range_makes_one_run_per_seed_with_different_results(tmp_path):
     assert a["episode_reward"] != b["episode_reward"]
 
 
+@pytest.mark.slow
+def test_a_resumed_run_after_a_hard_kill_logs_every_batch_once(tmp_path):
+    import signal
+
+    # Checkpoints at 600 frames; killed at 1000 (two batches past it), before the next at 1200.
+    _interrupt_a_long_run(tmp_path, signal.SIGKILL, batches=5, checkpoint_interval=600)
+    checkpoint_frames = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["frames"]
+    logged = [r["frames"] for r in read_metrics(tmp_path / "metrics.jsonl")]  # the kill may tear a line
+    assert checkpoint_frames < logged[-1], "killed before any batch past the checkpoint: nothing to test"
+    total = logged[-1] + 400
+    resumed = train(f"hydra.run.dir={tmp_path}", f"collector.total_frames={total}", "eval.after_training=false",
+                    "resume=true")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert [r["frames"] for r in records(tmp_path)] == list(range(200, total + 1, 200))
+
+
+def test_resuming_drops_the_metrics_logged_after_the_checkpoint_and_a_torn_line(tmp_path):
+    metrics = MetricsLog(tmp_path, compose_config("experiment=smoke").logger, run_name="run")
+    for frames in (200, 400, 600):
+        metrics.write({"frames": frames, "success_rate": 0.5})
+    with metrics.path.open("a") as handle:
+        handle.write('{"frames": 8')  # the line a kill tore
+    metrics.drop_after(400)
+    assert [r["frames"] for r in records(tmp_path)] == [200, 400]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["metrics.jsonl"]
+
+
+@pytest.mark.slow
+def test_a_smoke_run_prints_no_warnings(tmp_path):
+    result = train(f"hydra.run.dir={tmp_path}")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert [line for line in result.stderr.splitlines() if "Warning" in line] == []
+
+
+@pytest.mark.parametrize("override", ["collector.frames_per_batch=201", "agent.ppo.minibatches=3", "device=cuda"])
+def test_a_bad_batch_or_device_setting_is_a_user_error_naming_the_key(tmp_path, override):
+    if override == "device=cuda" and torch.cuda.is_available():
+        pytest.skip("CUDA is available here")
+    with pytest.raises(UserError, match=re.escape(override)):
+        Trainer(compose_config("experiment=smoke", override), tmp_path)
+
+
 def test_a_misspelt_override_fails_in_one_line_without_traceback(tmp_path):
     result = train("agent.ppo.lrr=0.1", f"hydra.run.dir={tmp_path}")
     assert result.returncode != 0
@@ -115,22 +162,24 @@ def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-@pytest.mark.slow
-def _interrupt_a_long_run(tmp_path, sig, *overrides: str, group: bool = False) -> tuple[int, str]:
+def _interrupt_a_long_run(
+    tmp_path, sig, *overrides: str, group: bool = False, batches: int = 1, checkpoint_interval: int = 1_000_000
+) -> tuple[int, str]:
     """Start a long smoke run, send ``sig`` (to its whole process group with ``group``, as a terminal's Ctrl-C
-    does) once it has logged a batch, and return its exit code and stderr."""
+    does) once it has logged ``batches`` batches, and return its exit code and stderr."""
     import time
 
     process = subprocess.Popen(
         [sys.executable, "-m", "dexvip.train", "experiment=smoke", "collector.total_frames=1000000",
-         "checkpoint_interval=1000000", "eval.after_training=false", f"hydra.run.dir={tmp_path}", *overrides],
+         f"checkpoint_interval={checkpoint_interval}", "eval.after_training=false", f"hydra.run.dir={tmp_path}",
+         *overrides],
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=group,
         env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
     )
     metrics = tmp_path / "metrics.jsonl"
     deadline = time.monotonic() + 120
-    while not (metrics.exists() and metrics.read_text().strip()) and time.monotonic() < deadline:
-        time.sleep(0.5)
+    while not (metrics.exists() and len(metrics.read_text().splitlines()) >= batches) and time.monotonic() < deadline:
+        time.sleep(0.05)
     if group:
         os.killpg(process.pid, sig)
     else:
@@ -139,6 +188,7 @@ def _interrupt_a_long_run(tmp_path, sig, *overrides: str, group: bool = False) -
     return process.returncode, stderr
 
 
+@pytest.mark.slow
 def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
     import signal
 

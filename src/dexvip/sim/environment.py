@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import dm_env
@@ -15,7 +15,7 @@ from dm_control.composer.observation import updater as composer_updater
 from dexvip.sim.arena import ContactSolver
 from dexvip.sim.hand import EgocentricCameraSpec, HandPhysics
 from dexvip.sim.props import ObjectPhysics
-from dexvip.sim.task import GraspTask, SimulationError, StepQuantities, TaskConfig
+from dexvip.sim.task import GraspTask, SimulationError, TaskConfig
 
 
 class LatestValueUpdater(composer_updater.Updater):
@@ -254,7 +254,6 @@ def make_composer_env(
     table_friction: tuple[float, float, float],
     solver: ContactSolver,
     seed: int | None,
-    reward_fn: Callable[[StepQuantities], float] | None = None,
 ) -> composer.Environment:
     """A ``composer.Environment`` of ``GraspTask`` that never recompiles its MJCF at reset.
 
@@ -269,7 +268,6 @@ def make_composer_env(
         camera=camera,
         table_friction=table_friction,
         solver=solver,
-        reward_fn=reward_fn,
     )
     return GraspEnvironment(
         task,

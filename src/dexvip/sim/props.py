@@ -156,10 +156,6 @@ class ObjectSet(composer.Entity):
         """The active object's 20 affordance points in its object frame (m)."""
         return self._affordance_points[self._active]
 
-    def com_local(self) -> np.ndarray:
-        """The active object's centre of mass in its object frame (m)."""
-        return self._inertias[self._active].com
-
     def geom_ids(self, physics, index: int | None = None) -> np.ndarray:
         """MuJoCo geom ids of one object of the set (default: the active one), in ``physics``' compilation."""
         return self._compiled_ids(physics).geoms[self._active if index is None else index]

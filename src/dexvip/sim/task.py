@@ -1,8 +1,8 @@
 """The grasping task: the Adroit over a table, one object of a set, 200 control steps at 100 Hz.
 
 The task exposes the per-step quantities that rewards and metrics read (``StepQuantities``): contact flags,
-touch, hand points, affordance points, their distances, the object pose. It defines no reward of its own
-beyond an optional ``reward_fn`` of those quantities (the reward terms live in ``dexvip.rewards``).
+touch, hand points, affordance points, their distances, the object pose. It defines no reward: the TorchRL env
+computes it from those quantities (the reward terms live in ``dexvip.rewards``).
 
 Everything heavy is computed once per control step (``after_step``), never per physics substep; the
 contact flags are counted by MuJoCo's contact sensors (hand = every geom of the hand's subtree, object =
@@ -12,7 +12,7 @@ the active object, table = its top and rim).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from dm_control import composer
@@ -131,7 +131,6 @@ class GraspTask(composer.Task):
         camera: EgocentricCameraSpec,
         table_friction: tuple[float, float, float],
         solver: ContactSolver,
-        reward_fn: Callable[[StepQuantities], float] | None = None,
     ):
         self._config = config
         for asset in assets:
@@ -151,7 +150,6 @@ class GraspTask(composer.Task):
             sensors.add("contact", name="object_table", subtree1=objects, body2=table, data="found"),
             sensors.add("contact", name="hand_table", subtree1=hand, body2=table, data="found"),
         )
-        self._reward_fn = reward_fn
         self.set_timesteps(control_timestep=config.control_timestep, physics_timestep=config.physics_timestep)
         self._quantities: StepQuantities | None = None
         self._object_index_override: int | None = None
@@ -327,7 +325,7 @@ class GraspTask(composer.Task):
         are broken, or the hand forced it through (a thrown object lands on the floor, outside the footprint).
         The TorchRL env ends such an episode as diverged; scripted users (oracle, demonstrations) stop."""
         x, y, z = self._quantities.object_com.tolist()
-        if z < -0.05 and abs(x) < 0.45 and abs(y) < 0.45:
+        if z < -0.05 and abs(x) < TABLE_HALF_WIDTH and abs(y) < TABLE_HALF_WIDTH:
             asset = self._objects.active_asset
             raise SimulationError(
                 f"object '{asset.name}' ({asset.source}) fell through the table: check its collision pieces "
@@ -335,8 +333,9 @@ class GraspTask(composer.Task):
             )
 
     def get_reward(self, physics):
+        """0: the TorchRL env computes the reward from ``quantities`` (``dexvip.rewards``)."""
         del physics
-        return 0.0 if self._reward_fn is None else float(self._reward_fn(self._quantities))
+        return 0.0
 
     # ----- quantities ---------------------------------------------------------------------------------
     @property
