@@ -1,4 +1,4 @@
-"""The scripted oracle: its planning rules, and that it lifts an easy object with actions in range."""
+"""The scripted oracle: its grasp-type rules, its heading search, and that it lifts an object with actions in range."""
 
 from __future__ import annotations
 
@@ -7,7 +7,53 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from dexvip import paths
-from dexvip.sim.oracle import OracleParams, OraclePolicy, OracleRunConfig, grasp_axis, heading_candidates
+from dexvip.sim.oracle import (
+    GraspType,
+    OracleParams,
+    OraclePolicy,
+    OracleRunConfig,
+    choose_grasp_type,
+    grasp_axis,
+    heading_candidates,
+    heading_distance,
+    region_shape,
+)
+
+rng = np.random.default_rng(0)
+
+
+def box_surface(size, count=200) -> np.ndarray:
+    """Points on the faces of a box of ``size`` (m) resting on z = 0, centred on x = y = 0."""
+    points = (rng.random((count, 3)) - 0.5) * size + np.array([0.0, 0.0, size[2] / 2])
+    face = rng.integers(0, 3, count)
+    points[np.arange(count), face] = np.where(rng.random(count) < 0.5, 0.0, size[face]) - (
+        np.array([size[0] / 2, size[1] / 2, 0.0])[face]
+    )
+    return points
+
+
+def grasp_type_of(points: np.ndarray) -> GraspType:
+    params = OracleParams()
+    height = float(points[:, 2].max())
+    footprint = float(np.ptp(points[:, :2], axis=0).max())
+    return choose_grasp_type(region_shape(points, height, footprint, params.axis_aspect), params)
+
+
+def test_grasp_types_follow_the_geometry():
+    phone = box_surface(np.array([0.15, 0.06, 0.03]))
+    assert grasp_type_of(phone) is GraspType.PINCH
+    direction = rng.normal(size=(300, 3))
+    sphere = 0.045 * direction / np.linalg.norm(direction, axis=1, keepdims=True) + np.array([0.0, 0.0, 0.045])
+    assert grasp_type_of(sphere) is GraspType.CUP
+    angle, z = rng.uniform(0, 2 * np.pi, 300), rng.uniform(0, 0.22, 300)
+    bottle = np.column_stack([0.033 * np.cos(angle), 0.033 * np.sin(angle), z])
+    assert grasp_type_of(bottle) is GraspType.SIDE_WRAP
+    handle = box_surface(np.array([0.2, 0.025, 0.025]))
+    assert grasp_type_of(handle) is GraspType.WRAP
+    # Rotating an object about z does not change its grasp.
+    yaw = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    assert grasp_type_of(phone @ yaw.T) is GraspType.PINCH
+    assert grasp_type_of(handle @ yaw.T) is GraspType.WRAP
 
 
 def test_heading_goes_across_a_handle_and_towards_a_round_object():
@@ -25,7 +71,7 @@ def test_heading_goes_across_a_handle_and_towards_a_round_object():
 
 
 @pytest.fixture(scope="module")
-def cup_world():
+def ladle_world():
     from hydra.core.config_store import ConfigStore
 
     from dexvip.sim.objects import load_object
@@ -34,11 +80,30 @@ def cup_world():
     ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         cfg = compose("oracle")
-    return make_world(cfg.env, cfg.obs, [load_object("cup")], seed=0)
+    return make_world(cfg.env, cfg.obs, [load_object("ladle")], seed=0)
 
 
-def test_oracle_lifts_the_cup_with_actions_in_range(cup_world):
-    env = cup_world
+def test_heading_search_reaches_a_handle_pointing_at_the_arm(ladle_world):
+    env = ladle_world
+    env.task.select_next_episode(0, 0.0)
+    env.reset()
+    params = OracleParams()
+    oracle = OraclePolicy(env.task, params)
+    oracle._setup(env.physics)
+    # A handle along world y at a pan's handle height, pointing at the arm: across it is heading +-pi/2,
+    # beyond the arm's reach.
+    y = np.linspace(-0.12, 0.0, 20)
+    handle = np.column_stack([np.where(np.arange(20) % 2, 0.01, -0.01), y, np.full(20, 0.05)])
+    plan, targets = oracle.plan_region(env.physics, handle, top=0.06)
+    assert plan.grasp_type is GraspType.WRAP
+    assert plan.reachable
+    assert float(heading_distance(np.array([plan.heading]), plan.axis, 0.0)[0]) <= params.heading_tolerance
+    times, joints = targets
+    assert np.all(np.diff(times) >= 0.0) and joints.shape == (len(times), 8)
+
+
+def test_oracle_lifts_the_ladle_with_actions_in_range(ladle_world):
+    env = ladle_world
     oracle = OraclePolicy(env.task, OracleParams())
     env.task.select_next_episode(0, 0.0)
     timestep = env.reset()

@@ -3,20 +3,37 @@
 It proves each object graspable in this world (``python -m dexvip.sim.oracle``) and will record the
 demonstrations of the DAPG baseline, so it is a policy: ``OraclePolicy(task, params)(physics) -> action``.
 
-How it works. At the first step of an episode it plans from the object's geometry only (world frame):
+How it works. At the first step of an episode it plans from the object's geometry only (world frame; no rule
+names an object, so a new mesh gets a grasp too):
 - the grasp axis is the main horizontal axis of the affordance points (a handle's length); affordance points
-  spread about evenly in x and y (a round body) have none;
+  spread about evenly in x and y (a round region) have none;
+- the grasp type follows from the object's height and footprint and the region's extents along and across
+  that axis (``choose_grasp_type``, first match wins):
+  pinch (flat object, at most ``flat_height``, whose region is at least ``pinch_min_width`` wide and not
+  handle-like): the closed thumb's tip goes just behind the region's near side, the fingers hook down beyond
+  its far side and squeeze it against the thumb;
+  side wrap (tall, at least ``tall_height``, and narrow, footprint at most ``tall_max_width``): the palm turned
+  to face sideways round the body, approached from beside it;
+  cup (round region at most ``round_max_width`` wide and no taller than wide): the knuckles just behind the
+  region's centre, the fingers tilted down so they curl over its far side below the equator, the thumb under
+  the palm's heel on the near side;
+  wrap otherwise (handles): palm down, fingers across the region's axis, thumb opposed;
 - the grasp point lies on the affordance region, slid along that axis towards the object's centre of mass (a
   hand holding a handle near the mass needs less grip against the object's turning), at the mean height of the
   affordance points there, capped so the palm stays above the object's top;
-- the heading (finger direction) is across the grasp axis, or towards the object for a round region; the
+- the heading (finger direction) is across the grasp axis, or towards the object for a round region. The
   arm's reach in heading is limited (the arm's yaw joint pivots 0.7 m behind the hand, the lateral slide
-  spans 0.5 m), so the heading nearest to the wanted one that inverse kinematics can reach is taken.
-Damped least-squares inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of the palm's grasp site
-``S_grasp``, on a scratch copy of the state) gives joint targets for three placements of a palm facing down:
-above the grasp point, at it, and lifted. The episode runs through phases (fractions of the episode):
-approach above, descend, close the fingers then the thumb, lift, hold. Actions are the actuator inputs that
-hold those joint targets against gravity, mapped to [-1, 1].
+  spans 0.5 m; about -0.65 to +1.0 rad palm down), so headings up to ``heading_tolerance`` from the wanted
+  one are tried outwards from it, palm down, and the first placement inverse kinematics reaches is taken;
+  when it misses the wanted heading by more than ``turn_miss``, the search is repeated with the fingers tilted
+  down by the next of ``pitches`` (tilting widens the reach) and the nearest heading wins. When none is
+  reachable (a handle pointing at the arm), the body around the centre of mass is grasped instead.
+Damped least-squares inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of a palm-frame point:
+the grasp site ``S_grasp``, the pinch's thumb tip or the cup's knuckle point, on a scratch copy of the state)
+gives the arm's keyframes: above the grasp (beside it for the side wrap, after first rising in place), at it,
+and lifted. The episode runs through phases (fractions of the episode): approach, descend while the thumb
+closes, close the fingers, lift, hold. Actions are the actuator inputs that hold those joint targets against
+gravity, mapped to [-1, 1].
 
 ``python -m dexvip.sim.oracle`` runs it on an object set over evenly spaced yaws and prints per-object lift
 rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
@@ -25,6 +42,7 @@ rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``
 from __future__ import annotations
 
 import dataclasses
+import enum
 from collections.abc import Sequence
 
 import mujoco
@@ -37,59 +55,110 @@ from dexvip.sim import adroit_model
 IK_JOINTS = adroit_model.ARM_JOINTS + ("WRJ1", "WRJ0")
 FINGERS = ("FF", "MF", "RF", "LF")
 THUMB_JOINTS = ("THJ4", "THJ3", "THJ2", "THJ1", "THJ0")
+UP = np.array([0.0, 0.0, 1.0])
+
+
+class GraspType(enum.StrEnum):
+    """The hand's grasps (module docstring: how one is chosen)."""
+
+    PINCH = "pinch"
+    CUP = "cup"
+    SIDE_WRAP = "side_wrap"
+    WRAP = "wrap"
 
 
 @dataclasses.dataclass
 class OracleParams:
     """Phase ends as fractions of the episode; lengths in metres (world z, or along the grasp axis); headings
-    in radians from world +y (the fingers' rest direction) towards +x; joint targets in radians."""
+    in radians from world +y (the fingers' rest direction) towards +x; joint targets in radians. Every field is
+    documented in ``conf/oracle.yaml``."""
 
     approach_end: float = 0.25
     descend_end: float = 0.45
+    fingers_start: float = 0.45
     fingers_end: float = 0.55
-    # The thumb closes to its opposed pose during the descent, behind the object; the fingers close after.
     thumb_start: float = 0.25
     thumb_end: float = 0.45
     lift_start: float = 0.57
     lift_end: float = 0.75
     hover_height: float = 0.1
     grasp_height: float = 0.0
-    # The grasp site goes this far behind the grasp point along the heading, plus ``depth_offset`` times the
-    # region's half-depth along the heading: the thumb closes behind the object, the fingers reach beyond it.
-    back_offset: float = 0.0
+    back_offset: float = 0.03
     depth_offset: float = 1.0
     lift_height: float = 0.15
-    # The grasp site sits this far below the palm's surface: the grasp point is kept at least this far below
-    # the object's top, so the palm can reach it without pushing the object down.
     palm_depth: float = 0.04
-    # Affordance points whose horizontal spread along their main axis is under this multiple of the spread
-    # across it are a round region, grasped from any side.
     axis_aspect: float = 1.8
-    # Half the hand's width: the grasp point stays this far inside the ends of the region along its axis.
     half_hand_width: float = 0.04
     heading_step: float = 0.05
-    reach_tolerance: float = 0.005
-    # Closed finger joints: knuckle (J2), middle (J1) and tip (J0) flexion.
-    finger_close: tuple[float, float, float] = (1.4, 1.4, 1.4)
+    reach_tolerance: float = 0.015
+    heading_tolerance: float = 1.0
+    pitches: tuple[float, ...] = (0.0, 0.5)
+    turn_miss: float = 0.3
+    finger_close: tuple[float, float, float] = (1.6, 1.6, 1.6)
     thumb_open: tuple[float, float, float, float, float] = (0.4, 0.2, 0.0, 0.0, 0.0)
     thumb_close: tuple[float, float, float, float, float] = (0.6, 1.2, 0.1, 0.4, -0.6)
+    flat_height: float = 0.07
+    flat_max_elongation: float = 4.5
+    pinch_min_width: float = 0.04
+    round_max_width: float = 0.11
+    tall_height: float = 0.14
+    tall_max_width: float = 0.125
+    pinch_height_fraction: float = 0.25
+    pinch_min_height: float = 0.008
+    pinch_clearance: float = 0.006
+    pinch_pitch: float = 0.7
+    pinch_preshape: tuple[float, float, float] = (0.8, 0.0, 0.0)
+    pinch_fingers: tuple[float, float, float] = (1.4, 0.6, 0.4)
+    pinch_thumb: tuple[float, float, float, float, float] = (0.6, 1.2, 0.1, 0.4, -0.6)
+    cup_gap: float = 0.01
+    cup_ahead: float = 0.01
+    cup_pitch: float = 0.5
+    cup_fingers: tuple[float, float, float] = (1.6, 1.6, 1.6)
+    cup_thumb: tuple[float, float, float, float, float] = (0.5, 1.3, 0.26, 0.5, -1.2)
+    side_rolls: tuple[float, ...] = (-1.3, -1.15, -1.0)
+    side_min_height: float = 0.09
+    side_approach: float = 0.1
+    side_clearance: float = 0.05
+    side_raise_end: float = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionShape:
+    """What the grasp type is chosen from (m, world frame): the object's height above the table and largest
+    horizontal extent (footprint); the affordance region's horizontal extents along and across its main axis
+    (any two orthogonal axes for a round region), its vertical extent, and whether it has a main axis."""
+
+    object_height: float
+    footprint: float
+    length: float
+    width: float
+    height: float
+    round: bool
 
 
 @dataclasses.dataclass(frozen=True)
 class GraspPlan:
-    """Where the oracle grasps (world frame): grasp point (m), heading (rad), and whether it was reachable."""
+    """Where the oracle grasps (world frame): grasp point (m), heading (rad), the grasp axis (unit x/y, None
+    for a round region), the grasp type, and whether the placement was reachable."""
 
     point: np.ndarray
     heading: float
     axis: np.ndarray | None
     reachable: bool
+    grasp_type: GraspType = GraspType.WRAP
 
 
-def hand_orientation(heading: float) -> np.ndarray:
-    """Rotation (columns: palm x, y, z in world) of a palm facing down with fingers along ``heading``."""
-    fingers = np.array([np.sin(heading), np.cos(heading), 0.0])
-    back = np.array([0.0, 0.0, 1.0])  # palm +y is the back of the hand: palm facing down
-    return np.stack([np.cross(back, fingers), back, fingers], axis=1)
+def hand_orientation(heading: float, roll: float = 0.0, pitch: float = 0.0) -> np.ndarray:
+    """Rotation (columns: palm x, y, z in world) of a palm facing down with fingers along ``heading`` (rad),
+    the fingers then tilted ``pitch`` (rad) down, and the hand turned ``roll`` (rad) about the fingers
+    (-pi/2: palm facing the fingers' right)."""
+    forward = np.array([np.sin(heading), np.cos(heading), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    fingers = np.cos(pitch) * forward - np.sin(pitch) * up
+    back = np.cos(pitch) * up + np.sin(pitch) * forward  # palm +y is the back of the hand
+    lateral = np.cross(back, fingers)
+    c, s = np.cos(roll), np.sin(roll)
+    return np.stack([c * lateral + s * back, c * back - s * lateral, fingers], axis=1)
 
 
 def grasp_axis(aff_points: np.ndarray, aspect: float) -> np.ndarray | None:
@@ -99,6 +168,34 @@ def grasp_axis(aff_points: np.ndarray, aspect: float) -> np.ndarray | None:
     if spread[0] < aspect * spread[1]:
         return None
     return vt[0]
+
+
+def region_shape(aff_points: np.ndarray, object_height: float, footprint: float, aspect: float) -> RegionShape:
+    """The region's extents (m) along and across its main horizontal axis (any two orthogonal axes if round)."""
+    axis = grasp_axis(aff_points, aspect)
+    along = np.array([1.0, 0.0]) if axis is None else axis
+    xy = aff_points[:, :2]
+    length = float(np.ptp(xy @ along))
+    width = float(np.ptp(xy @ np.array([-along[1], along[0]])))
+    height = float(np.ptp(aff_points[:, 2]))
+    return RegionShape(object_height, footprint, max(length, width), min(length, width), height, axis is None)
+
+
+def choose_grasp_type(shape: RegionShape, params: OracleParams) -> GraspType:
+    """Geometric rules, first match: a flat object whose region is wide and not handle-like -> pinch; a tall,
+    narrow object -> side wrap; a round region the hand spans, no taller than wide (a cap, not a band) ->
+    cup; else the palm-down wrap (handles, and whatever the others miss)."""
+    if (
+        shape.object_height <= params.flat_height
+        and shape.width >= params.pinch_min_width
+        and shape.length < params.flat_max_elongation * shape.width
+    ):
+        return GraspType.PINCH
+    if shape.object_height >= params.tall_height and shape.footprint <= params.tall_max_width:
+        return GraspType.SIDE_WRAP
+    if shape.round and shape.length <= params.round_max_width and shape.height <= shape.length:
+        return GraspType.CUP
+    return GraspType.WRAP
 
 
 def grasp_point(
@@ -115,6 +212,7 @@ def grasp_point(
         wanted = float((com[:2] - centre[:2]) @ axis)
         s = 0.5 * (low + high) if low > high else float(np.clip(wanted, low, high))
         near = aff_points[np.abs(along - s) <= params.half_hand_width]
+        near = near if len(near) else aff_points
         point = centre.copy()
         point[:2] = centre[:2] + s * axis
     point[2] = min(near[:, 2].mean() + params.grasp_height, top - params.palm_depth)
@@ -125,13 +223,24 @@ def heading_candidates(axis: np.ndarray | None, toward: float, step: float) -> n
     """Headings (rad, in (-pi, pi]) sorted by how far they are from the wanted one: across ``axis`` (either way),
     or ``toward`` (the direction from the arm to the object) for a round region."""
     headings = np.arange(-np.pi, np.pi, step)
+    return headings[np.argsort(heading_distance(headings, axis, toward), kind="stable")]
+
+
+def heading_distance(headings: np.ndarray, axis: np.ndarray | None, toward: float) -> np.ndarray:
+    """How far (rad) each heading is from the wanted one (see ``heading_candidates``)."""
     if axis is None:
-        distance = np.abs(np.angle(np.exp(1j * (headings - toward))))
-    else:
-        across = np.arctan2(-axis[1], axis[0])  # heading of the direction perpendicular to the axis
-        # Either way across grasps alike: angles are compared modulo pi.
-        distance = np.abs(np.angle(np.exp(2j * (headings - across)))) / 2.0
-    return headings[np.argsort(distance, kind="stable")]
+        return np.abs(np.angle(np.exp(1j * (np.asarray(headings) - toward))))
+    across = np.arctan2(-axis[1], axis[0])  # heading of the direction perpendicular to the axis
+    # Either way across grasps alike: angles are compared modulo pi.
+    return np.abs(np.angle(np.exp(2j * (np.asarray(headings) - across)))) / 2.0
+
+
+def body_points(asset, object_pos: np.ndarray, object_rotation: np.ndarray, com: np.ndarray, radius: float):
+    """The object's piece vertices (world, m) within ``radius`` of the centre of mass horizontally: the body
+    a hand grasps when the affordance region is out of reach."""
+    vertices = np.concatenate(asset.pieces) @ object_rotation.T + object_pos
+    near = np.linalg.norm(vertices[:, :2] - com[:2], axis=1) <= radius
+    return vertices[near] if near.sum() >= 4 else vertices
 
 
 class OraclePolicy:
@@ -155,8 +264,9 @@ class OraclePolicy:
         self._ik_qpos = np.asarray(joints.qposadr)
         self._ik_dofs = np.asarray(joints.dofadr)
         self._ik_range = np.asarray(joints.range)
-        self._site = physics.bind(hand.mjcf_model.find("site", "S_grasp")).element_id
+        site = physics.bind(hand.mjcf_model.find("site", "S_grasp"))
         self._palm = physics.bind(hand.mjcf_model.find("body", "palm")).element_id
+        self._grasp_offset = np.asarray(model.site_pos[site.element_id]).copy()  # palm frame (the site's body)
         self._arm_base = physics.bind(hand.mjcf_model.find("body", "forearm")).xpos.copy()
         all_joints = physics.bind(hand.joints)
         self._hand_qpos = np.asarray(all_joints.qposadr)
@@ -164,6 +274,10 @@ class OraclePolicy:
         actuators = physics.bind(hand.actuators)
         self._gain = np.asarray(actuators.gainprm)[:, 0]
         self._bias = np.asarray(actuators.biasprm)[:, :2]
+        self._thumb_tip = physics.bind(hand.mjcf_model.find("site", "Tch_thtip")).element_id
+        knuckles = physics.bind([hand.mjcf_model.find("joint", f + "J2") for f in FINGERS]).xanchor
+        palm_rotation = physics.data.xmat[self._palm].reshape(3, 3)
+        self._knuckles = palm_rotation.T @ (np.mean(knuckles, axis=0) - physics.data.xpos[self._palm])
 
     def ctrl_for_pose(self, physics, joint_targets: np.ndarray) -> np.ndarray:
         """Actuator inputs that hold the hand at ``joint_targets`` (30, joint order) against gravity.
@@ -180,12 +294,17 @@ class OraclePolicy:
         return (gravity - self._bias[:, 0] - self._bias[:, 1] * joint_targets) / self._gain
 
     def solve_ik(
-        self, physics, position: np.ndarray, rotation: np.ndarray, iterations: int = 60
+        self, physics, position: np.ndarray, rotation: np.ndarray, offset: np.ndarray | None = None,
+        iterations: int = 60, initial: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float]:
-        """Arm and wrist joint targets placing the grasp site at ``position`` (world, m) with palm axes
-        ``rotation``, from the current state, on a scratch copy; and the position error left (m)."""
+        """Arm and wrist joint targets placing the palm-frame point ``offset`` (m; default the grasp site
+        ``S_grasp``) at ``position`` (world, m) with palm axes ``rotation``, from the current state (or its
+        arm and wrist at ``initial``, rad), on a scratch copy; and the position error left (m)."""
         model, data = physics.model.ptr, self._scratch
+        offset = self._grasp_offset if offset is None else offset
         data.qpos[:] = physics.data.qpos
+        if initial is not None:
+            data.qpos[self._ik_qpos] = initial
         jacp = np.zeros((3, model.nv))
         jacr = np.zeros((3, model.nv))
         weight = 0.3  # metres per radian: trades orientation against position error
@@ -193,9 +312,10 @@ class OraclePolicy:
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
             current = data.xmat[self._palm].reshape(3, 3)
-            position_error = position - data.site_xpos[self._site]
+            point = data.xpos[self._palm] + current @ offset
+            position_error = position - point
             rotation_error = 0.5 * sum(np.cross(current[:, i], rotation[:, i]) for i in range(3))
-            mujoco.mj_jacSite(model, data, jacp, jacr, self._site)
+            mujoco.mj_jac(model, data, jacp, jacr, point, self._palm)
             jac = np.vstack([jacp[:, self._ik_dofs], weight * jacr[:, self._ik_dofs]])
             error = np.concatenate([position_error, weight * rotation_error])
             step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-3 * np.eye(6), error)
@@ -203,49 +323,173 @@ class OraclePolicy:
                 data.qpos[self._ik_qpos] + step, self._ik_range[:, 0], self._ik_range[:, 1]
             )
         mujoco.mj_kinematics(model, data)
-        return data.qpos[self._ik_qpos].copy(), float(np.linalg.norm(position - data.site_xpos[self._site]))
+        point = data.xpos[self._palm] + data.xmat[self._palm].reshape(3, 3) @ offset
+        return data.qpos[self._ik_qpos].copy(), float(np.linalg.norm(position - point))
+
+    def thumb_tip_offset(self, physics, grasp_type: GraspType) -> np.ndarray:
+        """Palm-frame position (m) of the thumb tip closed in ``grasp_type`` (forward kinematics on the scratch
+        copy)."""
+        data = self._scratch
+        data.qpos[:] = physics.data.qpos
+        data.qpos[self._hand_qpos[len(IK_JOINTS):]] = self._hand_targets(grasp_type, 1.0, 1.0)
+        mujoco.mj_kinematics(physics.model.ptr, data)
+        rotation = data.xmat[self._palm].reshape(3, 3)
+        return rotation.T @ (data.site_xpos[self._thumb_tip] - data.xpos[self._palm])
 
     def _plan(self, physics) -> None:
+        quantities = self._task.quantities
+        asset = self._task.objects.active_asset
+        top = float(quantities.object_pos[2] + asset.bounds[1, 2])
+        region = quantities.aff_points
+        self.plan, self._targets = self.plan_region(physics, region, top)
+        if self.plan.axis is not None and not self.plan.reachable:
+            # No heading near the one the region wants is in the arm's reach (a handle pointing at the hand):
+            # grasp the body around the centre of mass instead.
+            rotation = np.zeros(9)
+            mujoco.mju_quat2Mat(rotation, quantities.object_quat)
+            body = body_points(
+                asset, quantities.object_pos, rotation.reshape(3, 3), quantities.object_com,
+                2.0 * self._params.half_hand_width,
+            )
+            self.plan, self._targets = self.plan_region(physics, body, top)
+
+    def plan_region(self, physics, region: np.ndarray, top: float):
+        """Grasp type, placement and the arm's keyframes (times as fractions of the episode, (K,); arm and
+        wrist joint targets, (K, 8) rad) for the ``region``'s points
+        (world, m) of an object ``top`` metres high: the first reachable placement over headings sorted by
+        distance from the wanted one (at most ``heading_tolerance`` from it), at the type's first roll and
+        pitch, then at the next ones while the heading reached misses the wanted one by over ``turn_miss``."""
         p = self._params
         quantities = self._task.quantities
-        aff = quantities.aff_points
-        axis = grasp_axis(aff, p.axis_aspect)
-        top = float(quantities.object_pos[2] + self._task.objects.active_asset.bounds[1, 2])
-        point = grasp_point(aff, axis, quantities.object_com, top, p)
+        footprint = float(np.max(self._task.objects.active_asset.size[:2]))
+        grasp_type = choose_grasp_type(region_shape(region, top, footprint, p.axis_aspect), p)
+        axis = grasp_axis(region, p.axis_aspect)
+        point = grasp_point(region, axis, quantities.object_com, top, p)
+        if grasp_type is GraspType.SIDE_WRAP:
+            # Round a tall body: the site on its vertical axis, whatever the region's axis.
+            point[:2] = region[:, :2].mean(axis=0)
+            point[2] = max(float(np.median(region[:, 2])), p.side_min_height)
+            axis = None
         to_object = point[:2] - self._arm_base[:2]
         toward = float(np.arctan2(to_object[0], to_object[1]))
-        best = None
-        for heading in heading_candidates(axis, toward, p.heading_step):
-            grasp, error = self.solve_ik(physics, point, hand_orientation(heading))
-            if best is None or error < best[2] - p.reach_tolerance:
-                best = (heading, grasp, error)
+        offset = self._palm_point(physics, grasp_type, region)
+        # (roll, pitch) tried in turn at each heading.
+        if grasp_type is GraspType.SIDE_WRAP:
+            turns = [(roll, 0.0) for roll in p.side_rolls]
+        elif grasp_type is GraspType.CUP:
+            turns = [(0.0, p.cup_pitch)]
+        elif grasp_type is GraspType.PINCH:
+            turns = [(0.0, p.pinch_pitch)]
+        else:
+            turns = [(0.0, pitch) for pitch in p.pitches]
+        headings = heading_candidates(axis, toward, p.heading_step)
+        headings = headings[heading_distance(headings, axis, toward) <= p.heading_tolerance]
+        best, best_miss = None, np.inf
+        for roll, pitch in turns:
+            found = self._first_reachable(physics, grasp_type, region, point, top, headings, roll, pitch, offset)
+            miss = float(heading_distance(np.array([found[0]]), axis, toward)[0])
+            reached, best_reached = found[-1] <= p.reach_tolerance, best is not None and best[-1] <= p.reach_tolerance
+            if best is None or (reached and (not best_reached or miss < best_miss)):
+                best, best_miss = found, miss
+            # The next turn (a tilted hand) only when this one misses the wanted heading by much.
+            if best[-1] <= p.reach_tolerance and best_miss <= p.turn_miss:
+                break
+        heading, rotation, target, grasp, error = best
+        if grasp_type is GraspType.SIDE_WRAP:
+            # Approach from beside the object, palm first (from above, the fingers would land on its top),
+            # starting above its top.
+            start = target + p.side_approach * rotation[:, 1]
+            start[2] = max(start[2], top + p.side_clearance)
+        else:
+            start = target + p.hover_height * UP
+        # The side wrap's turned hand is solved from the grasp's joints (from the rest pose its inverse
+        # kinematics ends in another arm configuration, or short of the target).
+        initial = grasp if grasp_type is GraspType.SIDE_WRAP else None
+        start_joints = self.solve_ik(physics, start, rotation, offset, initial=initial)[0]
+        lifted = self.solve_ik(physics, target + p.lift_height * UP, rotation, offset, initial=initial)[0]
+        if grasp_type is GraspType.SIDE_WRAP:
+            # The hand first rises as it is: turning it at the height of the object's body would swing the
+            # fingers through it.
+            raised = self._raised(physics, float(start[2]))
+            keyframes = [(0.0, raised), (p.side_raise_end, raised)]
+        else:
+            keyframes = [(0.0, start_joints)]
+        keyframes += [(p.approach_end, start_joints), (p.descend_end, grasp), (p.lift_start, grasp), (p.lift_end, lifted)]
+        times = np.array([time for time, _ in keyframes])
+        targets = (times, np.stack([joints for _, joints in keyframes]))
+        return GraspPlan(target, float(heading), axis, error <= p.reach_tolerance, grasp_type), targets
+
+    def _first_reachable(self, physics, grasp_type, region, point, top, headings, roll, pitch, offset):
+        """The first of ``headings`` (rad) at which the hand turned by ``roll`` and ``pitch`` (rad) reaches its
+        placement, else the one nearest to reaching it: (heading, rotation, target, joints, error (m))."""
+        p = self._params
+        found = None
+        for heading in headings:
+            rotation = hand_orientation(heading, roll, pitch)
+            target = self._placement(grasp_type, region, point, heading, top)
+            joints, error = self.solve_ik(physics, target, rotation, offset)
+            if found is None or error < found[-1] - p.reach_tolerance:
+                found = (float(heading), rotation, target, joints, error)
             if error <= p.reach_tolerance:
                 break
-        heading, grasp, error = best
-        rotation = hand_orientation(heading)
-        fingers = rotation[:, 2]
-        depth = np.abs((aff - point) @ fingers).max()
-        shift = p.back_offset + p.depth_offset * depth
-        if shift:
-            point = point - shift * fingers
-            grasp, error = self.solve_ik(physics, point, rotation)
-        up = np.array([0.0, 0.0, 1.0])
-        self._targets = (
-            self.solve_ik(physics, point + p.hover_height * up, rotation)[0],
-            grasp,
-            self.solve_ik(physics, point + p.lift_height * up, rotation)[0],
-        )
-        self.plan = GraspPlan(point=point, heading=float(heading), axis=axis, reachable=error <= p.reach_tolerance)
+        return found
 
-    def _hand_targets(self, fingers: float, thumb: float) -> np.ndarray:
-        """Finger and thumb joint targets (the 22 joints after the arm and wrist); ``fingers`` and ``thumb``
-        are how far each is closed, in [0, 1]."""
+    def _raised(self, physics, height: float) -> np.ndarray:
+        """Arm and wrist joints (rad) lifting the hand as it is now until the grasp site is at ``height`` (m)."""
+        rotation = physics.data.xmat[self._palm].reshape(3, 3)
+        site = physics.data.xpos[self._palm] + rotation @ self._grasp_offset
+        current = physics.data.qpos[self._ik_qpos].copy()
+        return self.solve_ik(physics, np.array([site[0], site[1], height]), rotation, initial=current)[0]
+
+    def _palm_point(self, physics, grasp_type: GraspType, region: np.ndarray) -> np.ndarray:
+        """The palm-frame point (m) that the type's placement puts at its target: the closed thumb's tip for
+        the pinch, the point a region's radius below the knuckles and ``cup_ahead`` beyond them for the cup, else the grasp site."""
+        if grasp_type is GraspType.PINCH:
+            return self.thumb_tip_offset(physics, grasp_type)
+        if grasp_type is GraspType.CUP:
+            radius = 0.5 * region_shape(region, 0.0, 0.0, self._params.axis_aspect).width
+            return self._knuckles + np.array([0.0, -(radius + self._params.cup_gap), self._params.cup_ahead])
+        return self._grasp_offset
+
+    def _placement(self, grasp_type, region: np.ndarray, point: np.ndarray, heading: float, top: float):
+        """Where (world, m) the type's palm-frame point goes for a grasp of the region at ``point`` with the
+        fingers along ``heading`` (rad)."""
         p = self._params
+        forward = np.array([np.sin(heading), np.cos(heading), 0.0])
+        depth = np.abs((region - point) @ forward).max()
+        if grasp_type is GraspType.WRAP:
+            # The thumb closes behind the region, the fingers reach beyond it.
+            return point - (p.back_offset + p.depth_offset * depth) * forward
+        if grasp_type is GraspType.PINCH:
+            # The closed thumb's tip goes to the region's near side (it closes during the descent, behind
+            # the object), at the grasp height; the fingers close on the far side.
+            target = point - (depth + p.pinch_clearance) * forward
+            target[2] = max(p.pinch_height_fraction * top, p.pinch_min_height)
+            return target
+        if grasp_type is GraspType.CUP:
+            # The knuckles over the centre of the round region: the fingers curl over its far side.
+            radius = 0.5 * region_shape(region, 0.0, 0.0, p.axis_aspect).width
+            target = region.mean(axis=0)
+            target[2] = region[:, 2].max() - radius
+            return target
+        return point.copy()
+
+    def _hand_targets(self, grasp_type: GraspType, fingers: float, thumb: float) -> np.ndarray:
+        """Finger and thumb joint targets (the 22 joints after the arm and wrist) of ``grasp_type``;
+        ``fingers`` and ``thumb`` are how far each is closed, in [0, 1]."""
+        p = self._params
+        finger_pose = {GraspType.PINCH: p.pinch_fingers, GraspType.CUP: p.cup_fingers}.get(grasp_type, p.finger_close)
+        thumb_pose = {GraspType.PINCH: p.pinch_thumb, GraspType.CUP: p.cup_thumb}.get(grasp_type, p.thumb_close)
+        flexion = fingers * np.asarray(finger_pose)
+        if grasp_type is GraspType.PINCH:
+            # The fingers hook down with the thumb during the descent (tips beyond the far side), then squeeze.
+            preshape = np.asarray(p.pinch_preshape)
+            flexion = thumb * preshape + fingers * (np.asarray(finger_pose) - preshape)
         targets = dict.fromkeys(adroit_model.JOINTS[len(IK_JOINTS):], 0.0)
         for finger in FINGERS:
-            for j, closed in zip(("J2", "J1", "J0"), p.finger_close):
-                targets[finger + j] = fingers * closed
-        pose = np.asarray(p.thumb_open) + thumb * (np.asarray(p.thumb_close) - np.asarray(p.thumb_open))
+            for j, closed in zip(("J2", "J1", "J0"), flexion):
+                targets[finger + j] = closed
+        pose = np.asarray(p.thumb_open) + thumb * (np.asarray(thumb_pose) - np.asarray(p.thumb_open))
         targets.update(zip(THUMB_JOINTS, pose))
         return np.array([targets[j] for j in adroit_model.JOINTS[len(IK_JOINTS):]])
 
@@ -261,12 +505,11 @@ class OraclePolicy:
         p = self._params
         t = step / self._task.config.episode_steps
         ramp = lambda start, end: float(np.clip((t - start) / (end - start), 0.0, 1.0))  # noqa: E731
-        above, at, lifted = self._targets
-        if t < p.descend_end:
-            arm = above + ramp(p.approach_end, p.descend_end) * (at - above)
-        else:
-            arm = at + ramp(p.lift_start, p.lift_end) * (lifted - at)
-        hand = self._hand_targets(ramp(p.descend_end, p.fingers_end), ramp(p.thumb_start, p.thumb_end))
+        times, joints = self._targets
+        arm = np.array([np.interp(t, times, joints[:, j]) for j in range(joints.shape[1])])
+        hand = self._hand_targets(
+            self.plan.grasp_type, ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end)
+        )
         return self._task.action_from_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
 
 
