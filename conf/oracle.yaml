@@ -46,13 +46,11 @@ oracle:
   turn_miss: 0.3          # ... when the first reaches no heading within this (rad) of the wanted one; the nearest wins
   finger_close: [1.6, 1.6, 1.6]            # closed finger joints (knuckle J2, middle J1, tip J0), wraps: at their limit
   thumb_open: [0.4, 0.2, 0.0, 0.0, 0.0]    # open thumb (THJ4..THJ0)
-  thumb_close: [0.6, 1.2, 0.1, 0.4, -0.6]  # closed thumb, opposed (wrap, side wrap, cup)
+  thumb_close: [0.6, 1.2, 0.1, 0.4, -0.6]  # closed thumb, opposed (wrap, cup)
   # Grasp-type rules (dexvip.sim.oracle.choose_grasp_type), first match wins:
   flat_height: 0.07       # m: an object at most this tall ...
   pinch_min_width: 0.04   # ... whose region is at least this wide across its axis (m; narrower is a handle) ...
   flat_max_elongation: 4.5  # ... and shorter than this many widths gets the pinch
-  tall_height: 0.14       # m: an object at least this tall ...
-  tall_max_width: 0.125   # ... and at most this wide (largest horizontal extent, m) gets the side wrap
   round_max_width: 0.11   # m: a round region (no main axis) at most this wide, and no taller, gets the cup
   # Pinch: the closed thumb's tip goes just behind the region's near side; the fingers hook down with it during
   # the descent, tips beyond the far side, then squeeze the object against the thumb.
@@ -70,9 +68,3 @@ oracle:
   cup_pitch: 0.5                 # rad the fingers tilt down: the palm's heel and the thumb meet the near side
   cup_fingers: [1.6, 1.6, 1.6]   # closed finger joints (J2, J1, J0) of the cup: all at their limit, to grip hard
   cup_thumb: [0.5, 1.3, 0.26, 0.5, -1.2]  # closed thumb of the cup (THJ4..THJ0): tip under the palm's heel
-  # Side wrap: palm turned to face sideways, fingers horizontal round a tall object's body.
-  side_rolls: [-1.3, -1.15, -1.0]  # rad the palm turns about the fingers, tried in turn (-pi/2: palm facing the fingers' right; the arm reaches about -1.1)
-  side_min_height: 0.09   # m: lowest grasp-site height (the turned thumb hangs below the palm)
-  side_approach: 0.1      # m the hand starts back from the grasp, against the palm's facing ...
-  side_clearance: 0.05    # ... and at least this far above the object's top (grasp site, m)
-  side_raise_end: 0.1     # fraction of the episode the hand first rises, unturned, to that height

@@ -17,6 +17,7 @@ from dexvip.sim.oracle import (
     heading_candidates,
     heading_distance,
     region_shape,
+    run_episode,
 )
 
 rng = np.random.default_rng(0)
@@ -35,8 +36,7 @@ def box_surface(size, count=200) -> np.ndarray:
 def grasp_type_of(points: np.ndarray) -> GraspType:
     params = OracleParams()
     height = float(points[:, 2].max())
-    footprint = float(np.ptp(points[:, :2], axis=0).max())
-    return choose_grasp_type(region_shape(points, height, footprint, params.axis_aspect), params)
+    return choose_grasp_type(region_shape(points, height, params.axis_aspect), params)
 
 
 def test_grasp_types_follow_the_geometry():
@@ -47,7 +47,8 @@ def test_grasp_types_follow_the_geometry():
     assert grasp_type_of(sphere) is GraspType.CUP
     angle, z = rng.uniform(0, 2 * np.pi, 300), rng.uniform(0, 0.22, 300)
     bottle = np.column_stack([0.033 * np.cos(angle), 0.033 * np.sin(angle), z])
-    assert grasp_type_of(bottle) is GraspType.SIDE_WRAP
+    # Round but taller than wide (a band, not a cap): the palm-down wrap (oracle docstring).
+    assert grasp_type_of(bottle) is GraspType.WRAP
     handle = box_surface(np.array([0.2, 0.025, 0.025]))
     assert grasp_type_of(handle) is GraspType.WRAP
     # Rotating an object about z does not change its grasp.
@@ -70,8 +71,7 @@ def test_heading_goes_across_a_handle_and_towards_a_round_object():
     assert heading_candidates(None, toward=0.7, step=0.05)[0] == pytest.approx(0.7, abs=0.03)
 
 
-@pytest.fixture(scope="module")
-def ladle_world():
+def oracle_world(name: str):
     from hydra.core.config_store import ConfigStore
 
     from dexvip.sim.objects import load_object
@@ -80,7 +80,12 @@ def ladle_world():
     ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         cfg = compose("oracle")
-    return make_world(cfg.env, cfg.obs, [load_object("ladle")], seed=0)
+    return make_world(cfg.env, cfg.obs, [load_object(name)], seed=0)
+
+
+@pytest.fixture(scope="module")
+def ladle_world():
+    return oracle_world("ladle")
 
 
 def test_heading_search_reaches_a_handle_pointing_at_the_arm(ladle_world):
@@ -119,3 +124,14 @@ def test_oracle_lifts_the_ladle_with_actions_in_range(ladle_world):
     quantities = env.task.quantities
     assert quantities.lifted
     assert quantities.object_pos[2] > 0.05
+
+
+@pytest.mark.parametrize(("name", "grasp_type"), [("door_knob", GraspType.CUP), ("stapler", GraspType.PINCH)])
+def test_oracle_lifts_a_real_object_with_its_grasp_type(name, grasp_type):
+    """The real ContactDB door knob gets the cup, the stapler the pinch, and both are lifted at yaw 0 (README:
+    10/10 and 5/10 of the yaws)."""
+    env = oracle_world(name)
+    oracle = OraclePolicy(env.task, OracleParams())
+    result = run_episode(env, oracle, 0, 0.0)
+    assert oracle.plan.grasp_type is grasp_type
+    assert result.lifted and result.final_height > 0.05

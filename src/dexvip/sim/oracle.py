@@ -7,17 +7,18 @@ How it works. At the first step of an episode it plans from the object's geometr
 names an object, so a new mesh gets a grasp too):
 - the grasp axis is the main horizontal axis of the affordance points (a handle's length); affordance points
   spread about evenly in x and y (a round region) have none;
-- the grasp type follows from the object's height and footprint and the region's extents along and across
+- the grasp type follows from the object's height and the region's extents along and across
   that axis (``choose_grasp_type``, first match wins):
   pinch (flat object, at most ``flat_height``, whose region is at least ``pinch_min_width`` wide and not
   handle-like): the closed thumb's tip goes just behind the region's near side, the fingers hook down beyond
   its far side and squeeze it against the thumb;
-  side wrap (tall, at least ``tall_height``, and narrow, footprint at most ``tall_max_width``): the palm turned
-  to face sideways round the body, approached from beside it;
   cup (round region at most ``round_max_width`` wide and no taller than wide): the knuckles just behind the
   region's centre, the fingers tilted down so they curl over its far side below the equator, the thumb under
   the palm's heel on the near side;
-  wrap otherwise (handles): palm down, fingers across the region's axis, thumb opposed;
+  wrap otherwise (handles, and tall bodies): palm down, fingers across the region's axis, thumb opposed.
+  A side wrap (palm facing sideways round a tall body) is not among them: the arm turns the palm at most about
+  1.1 rad from facing down, not the 1.57 rad it needs, and the turned hand lifted none of 40 episodes of the
+  four tall objects (cup, bottle, flashlight, wine glass), where the palm-down wrap lifts the cup;
 - the grasp point lies on the affordance region, slid along that axis towards the object's centre of mass (a
   hand holding a handle near the mass needs less grip against the object's turning), at the mean height of the
   affordance points there, capped so the palm stays above the object's top;
@@ -30,8 +31,7 @@ names an object, so a new mesh gets a grasp too):
   reachable (a handle pointing at the arm), the body around the centre of mass is grasped instead.
 Damped least-squares inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of a palm-frame point:
 the grasp site ``S_grasp``, the pinch's thumb tip or the cup's knuckle point, on a scratch copy of the state)
-gives the arm's keyframes: above the grasp (beside it for the side wrap, after first rising in place), at it,
-and lifted. The episode runs through phases (fractions of the episode): approach, descend while the thumb
+gives the arm's keyframes: above the grasp, at it, and lifted. The episode runs through phases (fractions of the episode): approach, descend while the thumb
 closes, close the fingers, lift, hold. Actions are the actuator inputs that hold those joint targets against
 gravity, mapped to [-1, 1].
 
@@ -63,7 +63,6 @@ class GraspType(enum.StrEnum):
 
     PINCH = "pinch"
     CUP = "cup"
-    SIDE_WRAP = "side_wrap"
     WRAP = "wrap"
 
 
@@ -101,8 +100,6 @@ class OracleParams:
     flat_max_elongation: float = 4.5
     pinch_min_width: float = 0.04
     round_max_width: float = 0.11
-    tall_height: float = 0.14
-    tall_max_width: float = 0.125
     pinch_height_fraction: float = 0.25
     pinch_min_height: float = 0.008
     pinch_clearance: float = 0.006
@@ -115,21 +112,15 @@ class OracleParams:
     cup_pitch: float = 0.5
     cup_fingers: tuple[float, float, float] = (1.6, 1.6, 1.6)
     cup_thumb: tuple[float, float, float, float, float] = (0.5, 1.3, 0.26, 0.5, -1.2)
-    side_rolls: tuple[float, ...] = (-1.3, -1.15, -1.0)
-    side_min_height: float = 0.09
-    side_approach: float = 0.1
-    side_clearance: float = 0.05
-    side_raise_end: float = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
 class RegionShape:
-    """What the grasp type is chosen from (m, world frame): the object's height above the table and largest
-    horizontal extent (footprint); the affordance region's horizontal extents along and across its main axis
-    (any two orthogonal axes for a round region), its vertical extent, and whether it has a main axis."""
+    """What the grasp type is chosen from (m, world frame): the object's height above the table; the
+    affordance region's horizontal extents along and across its main axis (any two orthogonal axes for a
+    round region), its vertical extent, and whether it has a main axis."""
 
     object_height: float
-    footprint: float
     length: float
     width: float
     height: float
@@ -148,17 +139,14 @@ class GraspPlan:
     grasp_type: GraspType = GraspType.WRAP
 
 
-def hand_orientation(heading: float, roll: float = 0.0, pitch: float = 0.0) -> np.ndarray:
+def hand_orientation(heading: float, pitch: float = 0.0) -> np.ndarray:
     """Rotation (columns: palm x, y, z in world) of a palm facing down with fingers along ``heading`` (rad),
-    the fingers then tilted ``pitch`` (rad) down, and the hand turned ``roll`` (rad) about the fingers
-    (-pi/2: palm facing the fingers' right)."""
+    the fingers then tilted ``pitch`` (rad) down."""
     forward = np.array([np.sin(heading), np.cos(heading), 0.0])
     up = np.array([0.0, 0.0, 1.0])
     fingers = np.cos(pitch) * forward - np.sin(pitch) * up
     back = np.cos(pitch) * up + np.sin(pitch) * forward  # palm +y is the back of the hand
-    lateral = np.cross(back, fingers)
-    c, s = np.cos(roll), np.sin(roll)
-    return np.stack([c * lateral + s * back, c * back - s * lateral, fingers], axis=1)
+    return np.stack([np.cross(back, fingers), back, fingers], axis=1)
 
 
 def grasp_axis(aff_points: np.ndarray, aspect: float) -> np.ndarray | None:
@@ -170,7 +158,7 @@ def grasp_axis(aff_points: np.ndarray, aspect: float) -> np.ndarray | None:
     return vt[0]
 
 
-def region_shape(aff_points: np.ndarray, object_height: float, footprint: float, aspect: float) -> RegionShape:
+def region_shape(aff_points: np.ndarray, object_height: float, aspect: float) -> RegionShape:
     """The region's extents (m) along and across its main horizontal axis (any two orthogonal axes if round)."""
     axis = grasp_axis(aff_points, aspect)
     along = np.array([1.0, 0.0]) if axis is None else axis
@@ -178,21 +166,19 @@ def region_shape(aff_points: np.ndarray, object_height: float, footprint: float,
     length = float(np.ptp(xy @ along))
     width = float(np.ptp(xy @ np.array([-along[1], along[0]])))
     height = float(np.ptp(aff_points[:, 2]))
-    return RegionShape(object_height, footprint, max(length, width), min(length, width), height, axis is None)
+    return RegionShape(object_height, max(length, width), min(length, width), height, axis is None)
 
 
 def choose_grasp_type(shape: RegionShape, params: OracleParams) -> GraspType:
-    """Geometric rules, first match: a flat object whose region is wide and not handle-like -> pinch; a tall,
-    narrow object -> side wrap; a round region the hand spans, no taller than wide (a cap, not a band) ->
-    cup; else the palm-down wrap (handles, and whatever the others miss)."""
+    """Geometric rules, first match: a flat object whose region is wide and not handle-like -> pinch; a round
+    region the hand spans, no taller than wide (a cap, not a band) -> cup; else the palm-down wrap (handles,
+    tall bodies, and whatever the others miss)."""
     if (
         shape.object_height <= params.flat_height
         and shape.width >= params.pinch_min_width
         and shape.length < params.flat_max_elongation * shape.width
     ):
         return GraspType.PINCH
-    if shape.object_height >= params.tall_height and shape.footprint <= params.tall_max_width:
-        return GraspType.SIDE_WRAP
     if shape.round and shape.length <= params.round_max_width and shape.height <= shape.length:
         return GraspType.CUP
     return GraspType.WRAP
@@ -295,16 +281,14 @@ class OraclePolicy:
 
     def solve_ik(
         self, physics, position: np.ndarray, rotation: np.ndarray, offset: np.ndarray | None = None,
-        iterations: int = 60, initial: np.ndarray | None = None,
+        iterations: int = 60,
     ) -> tuple[np.ndarray, float]:
         """Arm and wrist joint targets placing the palm-frame point ``offset`` (m; default the grasp site
-        ``S_grasp``) at ``position`` (world, m) with palm axes ``rotation``, from the current state (or its
-        arm and wrist at ``initial``, rad), on a scratch copy; and the position error left (m)."""
+        ``S_grasp``) at ``position`` (world, m) with palm axes ``rotation``, from the current state, on a scratch
+        copy; and the position error left (m)."""
         model, data = physics.model.ptr, self._scratch
         offset = self._grasp_offset if offset is None else offset
         data.qpos[:] = physics.data.qpos
-        if initial is not None:
-            data.qpos[self._ik_qpos] = initial
         jacp = np.zeros((3, model.nv))
         jacr = np.zeros((3, model.nv))
         weight = 0.3  # metres per radian: trades orientation against position error
@@ -357,75 +341,50 @@ class OraclePolicy:
         """Grasp type, placement and the arm's keyframes (times as fractions of the episode, (K,); arm and
         wrist joint targets, (K, 8) rad) for the ``region``'s points
         (world, m) of an object ``top`` metres high: the first reachable placement over headings sorted by
-        distance from the wanted one (at most ``heading_tolerance`` from it), at the type's first roll and
+        distance from the wanted one (at most ``heading_tolerance`` from it), at the type's first finger
         pitch, then at the next ones while the heading reached misses the wanted one by over ``turn_miss``."""
         p = self._params
         quantities = self._task.quantities
-        footprint = float(np.max(self._task.objects.active_asset.size[:2]))
-        grasp_type = choose_grasp_type(region_shape(region, top, footprint, p.axis_aspect), p)
+        grasp_type = choose_grasp_type(region_shape(region, top, p.axis_aspect), p)
         axis = grasp_axis(region, p.axis_aspect)
         point = grasp_point(region, axis, quantities.object_com, top, p)
-        if grasp_type is GraspType.SIDE_WRAP:
-            # Round a tall body: the site on its vertical axis, whatever the region's axis.
-            point[:2] = region[:, :2].mean(axis=0)
-            point[2] = max(float(np.median(region[:, 2])), p.side_min_height)
-            axis = None
         to_object = point[:2] - self._arm_base[:2]
         toward = float(np.arctan2(to_object[0], to_object[1]))
         offset = self._palm_point(physics, grasp_type, region)
-        # (roll, pitch) tried in turn at each heading.
-        if grasp_type is GraspType.SIDE_WRAP:
-            turns = [(roll, 0.0) for roll in p.side_rolls]
-        elif grasp_type is GraspType.CUP:
-            turns = [(0.0, p.cup_pitch)]
+        # Finger pitches tried in turn at each heading.
+        if grasp_type is GraspType.CUP:
+            pitches = [p.cup_pitch]
         elif grasp_type is GraspType.PINCH:
-            turns = [(0.0, p.pinch_pitch)]
+            pitches = [p.pinch_pitch]
         else:
-            turns = [(0.0, pitch) for pitch in p.pitches]
+            pitches = list(p.pitches)
         headings = heading_candidates(axis, toward, p.heading_step)
         headings = headings[heading_distance(headings, axis, toward) <= p.heading_tolerance]
         best, best_miss = None, np.inf
-        for roll, pitch in turns:
-            found = self._first_reachable(physics, grasp_type, region, point, top, headings, roll, pitch, offset)
+        for pitch in pitches:
+            found = self._first_reachable(physics, grasp_type, region, point, top, headings, pitch, offset)
             miss = float(heading_distance(np.array([found[0]]), axis, toward)[0])
             reached, best_reached = found[-1] <= p.reach_tolerance, best is not None and best[-1] <= p.reach_tolerance
             if best is None or (reached and (not best_reached or miss < best_miss)):
                 best, best_miss = found, miss
-            # The next turn (a tilted hand) only when this one misses the wanted heading by much.
+            # The next pitch (a tilted hand) only when this one misses the wanted heading by much.
             if best[-1] <= p.reach_tolerance and best_miss <= p.turn_miss:
                 break
         heading, rotation, target, grasp, error = best
-        if grasp_type is GraspType.SIDE_WRAP:
-            # Approach from beside the object, palm first (from above, the fingers would land on its top),
-            # starting above its top.
-            start = target + p.side_approach * rotation[:, 1]
-            start[2] = max(start[2], top + p.side_clearance)
-        else:
-            start = target + p.hover_height * UP
-        # The side wrap's turned hand is solved from the grasp's joints (from the rest pose its inverse
-        # kinematics ends in another arm configuration, or short of the target).
-        initial = grasp if grasp_type is GraspType.SIDE_WRAP else None
-        start_joints = self.solve_ik(physics, start, rotation, offset, initial=initial)[0]
-        lifted = self.solve_ik(physics, target + p.lift_height * UP, rotation, offset, initial=initial)[0]
-        if grasp_type is GraspType.SIDE_WRAP:
-            # The hand first rises as it is: turning it at the height of the object's body would swing the
-            # fingers through it.
-            raised = self._raised(physics, float(start[2]))
-            keyframes = [(0.0, raised), (p.side_raise_end, raised)]
-        else:
-            keyframes = [(0.0, start_joints)]
-        keyframes += [(p.approach_end, start_joints), (p.descend_end, grasp), (p.lift_start, grasp), (p.lift_end, lifted)]
+        start_joints = self.solve_ik(physics, target + p.hover_height * UP, rotation, offset)[0]
+        lifted = self.solve_ik(physics, target + p.lift_height * UP, rotation, offset)[0]
+        keyframes = [(0.0, start_joints), (p.approach_end, start_joints), (p.descend_end, grasp), (p.lift_start, grasp), (p.lift_end, lifted)]
         times = np.array([time for time, _ in keyframes])
         targets = (times, np.stack([joints for _, joints in keyframes]))
         return GraspPlan(target, float(heading), axis, error <= p.reach_tolerance, grasp_type), targets
 
-    def _first_reachable(self, physics, grasp_type, region, point, top, headings, roll, pitch, offset):
-        """The first of ``headings`` (rad) at which the hand turned by ``roll`` and ``pitch`` (rad) reaches its
+    def _first_reachable(self, physics, grasp_type, region, point, top, headings, pitch, offset):
+        """The first of ``headings`` (rad) at which the hand with its fingers tilted ``pitch`` (rad) reaches its
         placement, else the one nearest to reaching it: (heading, rotation, target, joints, error (m))."""
         p = self._params
         found = None
         for heading in headings:
-            rotation = hand_orientation(heading, roll, pitch)
+            rotation = hand_orientation(heading, pitch)
             target = self._placement(grasp_type, region, point, heading, top)
             joints, error = self.solve_ik(physics, target, rotation, offset)
             if found is None or error < found[-1] - p.reach_tolerance:
@@ -434,20 +393,13 @@ class OraclePolicy:
                 break
         return found
 
-    def _raised(self, physics, height: float) -> np.ndarray:
-        """Arm and wrist joints (rad) lifting the hand as it is now until the grasp site is at ``height`` (m)."""
-        rotation = physics.data.xmat[self._palm].reshape(3, 3)
-        site = physics.data.xpos[self._palm] + rotation @ self._grasp_offset
-        current = physics.data.qpos[self._ik_qpos].copy()
-        return self.solve_ik(physics, np.array([site[0], site[1], height]), rotation, initial=current)[0]
-
     def _palm_point(self, physics, grasp_type: GraspType, region: np.ndarray) -> np.ndarray:
         """The palm-frame point (m) that the type's placement puts at its target: the closed thumb's tip for
         the pinch, the point a region's radius below the knuckles and ``cup_ahead`` beyond them for the cup, else the grasp site."""
         if grasp_type is GraspType.PINCH:
             return self.thumb_tip_offset(physics, grasp_type)
         if grasp_type is GraspType.CUP:
-            radius = 0.5 * region_shape(region, 0.0, 0.0, self._params.axis_aspect).width
+            radius = 0.5 * region_shape(region, 0.0, self._params.axis_aspect).width
             return self._knuckles + np.array([0.0, -(radius + self._params.cup_gap), self._params.cup_ahead])
         return self._grasp_offset
 
@@ -468,7 +420,7 @@ class OraclePolicy:
             return target
         if grasp_type is GraspType.CUP:
             # The knuckles over the centre of the round region: the fingers curl over its far side.
-            radius = 0.5 * region_shape(region, 0.0, 0.0, p.axis_aspect).width
+            radius = 0.5 * region_shape(region, 0.0, p.axis_aspect).width
             target = region.mean(axis=0)
             target[2] = region[:, 2].max() - radius
             return target
