@@ -227,6 +227,7 @@ def cached_oracle_demos(env_cfg, assets: Sequence, per_object: int, report=print
     """The oracle's demonstrations of ``assets`` in the world of ``env_cfg`` (state observations), recorded on
     first use into ``<cache>/demos/<key>.npz`` (module docstring) and read from there afterwards."""
     from dexvip import paths
+    from dexvip.sim.world import action_mode_name
 
     oracle_cfg = OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle
     key_fields = {
@@ -243,7 +244,14 @@ def cached_oracle_demos(env_cfg, assets: Sequence, per_object: int, report=print
         report(f"DAPG: recording the oracle's demonstrations ({per_object} per object) into {path}")
         cfg = OmegaConf.create({"env": env_cfg, "obs": {"name": "state", "visual": False, "image_size": 64},
                                 "oracle": oracle_cfg})
-        record(cfg, assets, per_object, path, keep_failed=False, report=report)
+        kept = record(cfg, assets, per_object, path, keep_failed=False, report=report)
+        if not any(kept.values()):
+            path.unlink()
+            raise DemoError(
+                f"DAPG: the oracle lifted none of {', '.join(kept)} in {per_object} attempts each in this world "
+                f"(env.episode_steps={env_cfg.episode_steps}, env.action_mode={action_mode_name(env_cfg)}): "
+                "give a demonstration file with method.demos=<file>"
+            )
     return path
 
 

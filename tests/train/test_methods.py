@@ -100,14 +100,14 @@ def test_dapg_without_a_file_records_the_oracle_once_and_reuses_it(tmp_path, mon
     monkeypatch.setenv("DEXVIP_CACHE", str(tmp_path / "cache"))
     cfg = compose_config("experiment=smoke", "method=dapg", "env.episode_steps=200", "env.action_mode=absolute")
     assert cfg.method.demos is None
-    assets = [load_object("cup_standin")]
+    assets = [load_object("door_knob")]
     lines: list[str] = []
     path = demos_module.cached_oracle_demos(cfg.env, assets, per_object=2, report=lines.append)
     assert path.parent == tmp_path / "cache" / "demos" and path.is_file()
     arrays = read_demo_file(path)
     kept = len(arrays["objects"])
-    assert lines[0].startswith("DAPG: recording") and lines[1].split()[:2] == ["cup_standin", f"{kept}/2"]
-    assert list(arrays["objects"]) == ["cup_standin"] * kept and arrays["lifted"].all()  # only lifting ones
+    assert lines[0].startswith("DAPG: recording") and lines[1].split()[:2] == ["door_knob", f"{kept}/2"]
+    assert list(arrays["objects"]) == ["door_knob"] * kept and arrays["lifted"].all()  # only lifting ones
 
     def no_recording(*args, **kwargs):
         raise AssertionError("recorded again although the demonstrations are cached")
@@ -120,6 +120,13 @@ def test_dapg_without_a_file_records_the_oracle_once_and_reuses_it(tmp_path, mon
                                  "env.physics.object_mass=0.5")
     with pytest.raises(AssertionError, match="recorded again"):
         demos_module.cached_oracle_demos(other_world.env, assets, per_object=2)
+
+    monkeypatch.undo()  # the real recorder again, cache included
+    monkeypatch.setenv("DEXVIP_CACHE", str(tmp_path / "cache"))
+    too_short = compose_config("experiment=smoke", "env.episode_steps=20", "env.action_mode=absolute")
+    with pytest.raises(DemoError, match=r"lifted none of door_knob in 1 attempts.*episode_steps=20.*method\.demos"):
+        demos_module.cached_oracle_demos(too_short.env, assets, per_object=1)
+    assert sorted(p.name for p in (tmp_path / "cache" / "demos").iterdir()) == [path.name]  # nothing cached
 
 
 def test_unknown_method_or_reward_is_one_line(tmp_path):
