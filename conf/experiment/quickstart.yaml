@@ -4,7 +4,8 @@
 #
 # What makes it learn on a CPU budget (none of it simplifies the task: the open hand starts 19 cm above
 # and behind the object, which stands on the table at a random yaw and weighs the paper's 1 kg):
-# - objects: three generated stand-ins that the scripted oracle lifts at 29 of 30 yaws (conf/objects/quick.yaml);
+# - objects: three generated stand-ins on which it learns in this budget (conf/objects/quick.yaml; on the
+#   three real objects the oracle lifts most reliably, objects=quick_contactdb, it has not yet);
 # - relative actions: each action moves the actuator targets by a small step, so the policy's Gaussian
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;

@@ -1,2 +1,3 @@
-# Objects of the library's 'quick' set: three generated stand-ins the oracle lifts at 29 of 30 yaws.
+# Objects of the library's 'quick' set: the quickstart's three generated stand-ins (cup, door knob, light bulb),
+# on which it learns within its budget (results/quickstart_learning.md).
 set: quick

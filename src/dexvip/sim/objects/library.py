@@ -513,16 +513,18 @@ OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "others": OTHER_OBJECTS,
     "standins": STANDINS,
     "generated": GENERATED,
-    # Three stand-ins the scripted oracle lifts at 29 of 30 yaws (README): graspable in this world with the
-    # paper's 1 kg mass, so a short run can succeed on them.
+    # The quickstart's objects: three stand-ins on which it learns within its budget (results/quickstart_learning.md).
     "quick": ("cup_standin", "door_knob_standin", "light_bulb_standin"),
+    # The three real objects the oracle lifts most reliably (README); the quickstart has not learned on them
+    # within its budget (results/quickstart_learning.md).
+    "quick_contactdb": ("door_knob", "apple", "cup"),
     "smoke": ("mug_standin",),
 }
 
 
 def object_set(name: str) -> tuple[str, ...]:
     """Library object names of a named set: all (27: contactdb + others), contactdb (16 real), others (11),
-    standins (16), generated (27: others + standins), quick (3), smoke (1)."""
+    standins (16), generated (27: others + standins), quick (3 stand-ins), quick_contactdb (3 real), smoke (1)."""
     if name not in OBJECT_SETS:
         raise ObjectError(f"unknown object set '{name}' (known: {', '.join(OBJECT_SETS)})")
     return OBJECT_SETS[name]
