@@ -242,8 +242,8 @@ def cached_oracle_demos(env_cfg, assets: Sequence, per_object: int, report=print
     path = paths.cache_dir() / "demos" / f"oracle_{key}.npz"
     if not path.is_file():
         report(f"DAPG: recording the oracle's demonstrations ({per_object} per object) into {path}")
-        cfg = OmegaConf.create({"env": env_cfg, "obs": {"name": "state", "visual": False, "image_size": 64},
-                                "oracle": oracle_cfg})
+        state_obs = OmegaConf.load(paths.conf_dir() / "obs" / "state.yaml")  # what demonstrations record
+        cfg = OmegaConf.create({"env": env_cfg, "obs": state_obs, "oracle": oracle_cfg})
         kept = record(cfg, assets, per_object, path, keep_failed=False, report=report)
         if not any(kept.values()):
             path.unlink()
