@@ -14,6 +14,10 @@ model:
   init_std: 1.0
   # true: the mean passes through a tanh, staying inside the [-1, 1] action box.
   bounded_mean: false
+  # observed: the critic shares the actor's encoder and observations (the paper). true_state: a critic of
+  # its own (same architecture) over the noise-free values of the noised observations (an asymmetric
+  # actor-critic; the actor, and so the evaluated policy, still sees the noise).
+  critic_inputs: observed
 ppo:
   gamma: 0.99
   lmbda: 0.95

@@ -39,6 +39,13 @@ class PhysicsConfig:
     noslip_iterations: int = MISSING
 
 
+class CriticInputs(enum.Enum):
+    """What the critic reads (``dexvip.agents.models.make_actor_critic``)."""
+
+    observed = "observed"
+    true_state = "true_state"
+
+
 class ActionMode(enum.Enum):
     """How an action in [-1, 1]^30 sets the actuator targets (see ``dexvip.sim.task.TaskConfig``)."""
 
@@ -151,6 +158,9 @@ class ModelConfig:
     init_std: float = MISSING
     # The paper's mean is unbounded; a tanh keeps it inside the [-1, 1] action box.
     bounded_mean: bool = False
+    # observed: the paper's critic, the actor's encoder over the same (noisy) observations; true_state: a
+    # critic of its own over the noise-free values of the noised observations.
+    critic_inputs: CriticInputs = CriticInputs.observed
 
 
 @dataclasses.dataclass

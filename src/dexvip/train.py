@@ -38,7 +38,8 @@ from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint
 from dexvip.cli import run_hydra
 from dexvip.config import register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
-from dexvip.envs.factory import make_env
+from dexvip.envs.factory import make_env, true_state_keys
+from dexvip.envs.noise import true_state_key
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
@@ -131,7 +132,12 @@ class Trainer:
             collector.normalize_observations,
             physics_threads=collector.physics_threads if in_process else 1,
         )
-        self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
+        true_keys = true_state_keys(cfg)
+        critic_reads = {key: true_state_key(key) for key in true_keys} or None
+        self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads)
+        if critic_reads:
+            log.info("critic: its own encoder over the noise-free %s (agent.model.critic_inputs=true_state; "
+                     "the paper's shared critic: agent.model.critic_inputs=observed)", ", ".join(true_keys))
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
         self.loss.to(cfg.device)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.agent.ppo.lr)

@@ -197,3 +197,25 @@ def test_collection_policy_samples_what_the_actor_samples():
     assert not torch.equal(other["action"], got["action"])
     visual_actor, _ = make_actor_critic(paper_model_cfg(), "visual")
     assert collection_policy(visual_actor) is visual_actor
+
+
+@pytest.mark.parametrize("obs", ["state", "visual"])
+def test_true_state_critic_has_its_own_encoder_reading_the_mapped_keys(obs):
+    torch.manual_seed(0)
+    read_as = {"joint_pos": "true_joint_pos", "rgb": "true_rgb"}
+    actor, critic = make_actor_critic(paper_model_cfg(), obs, critic_reads=read_as)
+    assert not set(map(id, actor.parameters())) & set(map(id, critic.parameters()))
+    expected = {"true_joint_pos", "joint_vel", "hand_aff_dist", "touch"} | ({"true_rgb", "depth", "aff_map"} if obs == "visual" else set())
+    assert set(critic.in_keys) == expected
+    assert "true_joint_pos" not in actor.in_keys and "joint_pos" in actor.in_keys
+    # The value follows the true copy, not the observation the actor reads.
+    data = random_obs((3,), obs)
+    data["true_joint_pos"] = data["joint_pos"].clone()
+    if obs == "visual":
+        data["true_rgb"] = data["rgb"].clone()
+    value = critic(data.clone())["state_value"]
+    moved = data.clone()
+    moved["joint_pos"] = moved["joint_pos"] + 1.0
+    torch.testing.assert_close(critic(moved)["state_value"], value, rtol=0, atol=0)
+    moved["true_joint_pos"] = moved["true_joint_pos"] + 1.0
+    assert not torch.allclose(critic(moved)["state_value"], value)

@@ -202,3 +202,20 @@ def test_single_call_gae_matches_the_two_call_gae():
     for key in ("advantage", "value_target", "state_value"):
         torch.testing.assert_close(got[key], expected[key], rtol=1e-5, atol=1e-6)
     assert expected["advantage"].abs().sum() > 0
+
+
+def test_true_state_critic_trains_both_networks_from_their_own_inputs():
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(paper_model_cfg(), "state", critic_reads={"joint_pos": "true_joint_pos"})
+    loss, advantage = make_ppo_loss(actor, critic, paper_ppo_cfg())
+    assert advantage.value_network is critic
+    assert len(list(loss.parameters())) == len(list(actor.parameters())) + len(list(critic.parameters()))
+    batch = synthetic_rollout(actor, "state")
+    batch["true_joint_pos"] = torch.randn_like(batch["joint_pos"])
+    batch["next", "true_joint_pos"] = torch.randn_like(batch["next", "joint_pos"])
+    before = {name: p.detach().clone() for name, p in loss.named_parameters()}
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    ppo_update(loss, optimizer, batch, epochs=1, minibatch_size=8, max_grad_norm=0.5)
+    moved = {name for name, p in loss.named_parameters() if not torch.equal(p, before[name])}
+    assert any(n.startswith("actor_network_params") for n in moved)
+    assert any(n.startswith("critic_network_params") for n in moved)

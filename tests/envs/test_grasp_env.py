@@ -100,3 +100,23 @@ def test_an_object_forced_through_the_table_ends_that_episode_only(cfg, caplog):
     again = env.reset(out.set("_reset", out["done"]))
     assert not again["diverged"].any()
     assert again["object_index"].shape == (2, 1)
+
+
+def test_sensing_noise_leaves_the_world_the_reward_and_the_true_state_copies_untouched():
+    """Proprioceptive and tracking noise (no actuation noise, so the worlds move alike): the rewards and the
+    ``true_<key>`` copies equal the noise-free env's, bit for bit; the observations differ by the configured
+    scales."""
+    actions = torch.rand(40, 2, 30, generator=torch.Generator().manual_seed(0)) * 2 - 1
+    clean = _rollout(make_env(compose_config("experiment=smoke"), 2, seed=3, normalize=False), actions)
+    noisy_cfg = compose_config(
+        "experiment=smoke", "noise=heavy", "noise.action_std=0", "noise.freeze_prob=0",
+        "agent.model.critic_inputs=true_state",
+    )
+    noisy = _rollout(make_env(noisy_cfg, 2, seed=3, normalize=False), actions)
+    assert torch.equal(noisy["reward"], clean["reward"])
+    for key in ("joint_pos", "joint_vel", "aff_points", "hand_aff_dist"):
+        assert torch.equal(noisy[f"true_{key}"], clean[key]), key
+    for key, std in (("joint_pos", noisy_cfg.noise.proprio_std), ("joint_vel", noisy_cfg.noise.proprio_std),
+                     ("aff_points", noisy_cfg.noise.tracking_std)):
+        assert (noisy[key] - clean[key]).std().item() == pytest.approx(std, rel=0.1), key
+    assert not torch.equal(noisy["hand_aff_dist"], clean["hand_aff_dist"])

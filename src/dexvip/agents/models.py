@@ -31,6 +31,7 @@ All modules accept any leading batch dimensions.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import torch
@@ -151,19 +152,24 @@ class Concat(nn.Module):
         return torch.cat(inputs, dim=-1)
 
 
-def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictSequential, int]:
-    """The shared encoder, writing ``"embedding"``, and the embedding size.
+def make_encoder(
+    model_cfg: Any, obs: str, image_size: int, read_as: Mapping[str, str] | None = None
+) -> tuple[TensorDictSequential, int]:
+    """The encoder, writing ``"embedding"``, and the embedding size.
 
     ``model_cfg`` fields: ``motor_hidden``, ``motor_inputs`` (optional); for ``obs="visual"`` also ``cnn_channels``, ``cnn_kernels``,
-    ``cnn_strides`` and ``visual_embedding`` (the f_V bottleneck size).
+    ``cnn_strides`` and ``visual_embedding`` (the f_V bottleneck size). ``read_as`` maps an input to the data
+    key the encoder reads it from (e.g. ``joint_pos`` -> ``true_joint_pos``); unmapped inputs are read as is.
     """
     if obs not in OBS_TYPES:
         raise ModelConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
+    read_as = dict(read_as or {})
+    keys = lambda names: [read_as.get(name, name) for name in names]  # noqa: E731
     inputs = motor_inputs(model_cfg)
     motor = MotorEncoder(list(model_cfg.motor_hidden), tuple(inputs))
     motor_dim = model_cfg.motor_hidden[-1]
     if obs == "state":
-        encoder = TensorDictSequential(TensorDictModule(motor, in_keys=inputs, out_keys=["embedding"]))
+        encoder = TensorDictSequential(TensorDictModule(motor, in_keys=keys(inputs), out_keys=["embedding"]))
         return encoder, motor_dim
     visual = VisualEncoder(
         list(model_cfg.cnn_channels),
@@ -173,8 +179,8 @@ def make_encoder(model_cfg: Any, obs: str, image_size: int) -> tuple[TensorDictS
         image_size,
     )
     encoder = TensorDictSequential(
-        TensorDictModule(visual, in_keys=list(VISUAL_INPUTS), out_keys=["visual_embedding"]),
-        TensorDictModule(motor, in_keys=inputs, out_keys=["motor_embedding"]),
+        TensorDictModule(visual, in_keys=keys(VISUAL_INPUTS), out_keys=["visual_embedding"]),
+        TensorDictModule(motor, in_keys=keys(inputs), out_keys=["motor_embedding"]),
         TensorDictModule(Concat(), in_keys=["visual_embedding", "motor_embedding"], out_keys=["embedding"]),
     )
     return encoder, model_cfg.visual_embedding + motor_dim
@@ -193,9 +199,15 @@ def make_head(in_features: int, hidden: list[int], out_features: int, gain: floa
 
 
 def make_actor_critic(
-    model_cfg: Any, obs: str, action_dim: int = 30, image_size: int = 64
+    model_cfg: Any, obs: str, action_dim: int = 30, image_size: int = 64, critic_reads: Mapping[str, str] | None = None
 ) -> tuple[ProbabilisticActor, TensorDictSequential]:
-    """The actor and the critic, sharing one encoder (same module, same parameters).
+    """The actor and the critic, sharing one encoder (same module, same parameters), as in the paper.
+
+    With ``critic_reads`` (input -> data key, e.g. ``joint_pos`` -> ``true_joint_pos``), the critic has an
+    encoder of its own (same architecture, own parameters) reading its inputs from those keys: an asymmetric
+    actor-critic, whose critic sees the noise-free state the simulator knows while the actor sees the noisy
+    observations (``agent.model.critic_inputs=true_state``). The value only guides training; the policy
+    that is evaluated or deployed reads the actor's observations alone.
 
     ``model_cfg`` fields: those of :func:`make_encoder`, plus ``head_hidden`` (hidden layer sizes of each
     head, may be empty), ``learned_std`` (bool), ``init_std`` (> 0, the policy's standard deviation, fixed
@@ -229,8 +241,14 @@ def make_actor_critic(
     )
     actor = _gaussian_actor(TensorDictSequential(encoder, actor_head, selected_out_keys=["loc", "scale"]), action_dim)
     value_head = ValueOperator(make_head(embedding_dim, head_hidden, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
-    critic = TensorDictSequential(encoder, value_head, selected_out_keys=["state_value"])
+    critic_encoder = encoder if critic_reads is None else make_encoder(model_cfg, obs, image_size, critic_reads)[0]
+    critic = TensorDictSequential(critic_encoder, value_head, selected_out_keys=["state_value"])
     return actor, critic
+
+
+def shares_encoder(actor: ProbabilisticActor, critic: TensorDictSequential) -> bool:
+    """Whether ``make_actor_critic``'s critic runs the actor's encoder (the paper's shared encoder)."""
+    return critic.module[0] is actor.module[0].module[0]
 
 
 def _gaussian_actor(module: TensorDictSequential, action_dim: int) -> ProbabilisticActor:

@@ -9,7 +9,8 @@ import torch
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
 from dexvip.envs.grasp_env import GraspEnv
-from dexvip.envs.noise import make_noise_transforms
+from dexvip.config import CriticInputs
+from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
 from dexvip.envs.normalization import BatchVecNorm
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.objects.library import stands_for
@@ -80,14 +81,28 @@ def make_env(
     return env
 
 
+def true_state_keys(cfg) -> list[str]:
+    """The observations the env also delivers noise-free (``true_<key>``): those noise may change, when the
+    critic reads the true state (``agent.model.critic_inputs=true_state``); none otherwise."""
+    choice = cfg.agent.model.critic_inputs
+    if getattr(choice, "value", choice) != CriticInputs.true_state.value:
+        return []
+    return [key for key in NOISED_KEYS if key != "rgb" or cfg.obs.name == "visual"]
+
+
 def make_env_transforms(cfg, normalize: bool) -> Compose:
-    """The transforms ``make_env`` puts on its base env (noise, normalisation, episode reward and length), for
-    envs built around ``make_base_env`` directly (evaluation: rescaled or reweighted objects, in process)."""
-    transforms = list(make_noise_transforms(cfg.noise, obs=cfg.obs.name))
+    """The transforms ``make_env`` puts on its base env (noise-free copies for a true-state critic, noise,
+    normalisation, episode reward and length), for envs built around ``make_base_env`` directly (evaluation:
+    rescaled or reweighted objects, in process)."""
+    copied = true_state_keys(cfg)
+    transforms = [true_state_copy(copied)] if copied else []
+    transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name)
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
-        # distribution, and the statistics then fit an env of any batch size (evaluation).
-        transforms.append(BatchVecNorm(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4, reduce_batch_dims=True))
+        # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy
+        # has statistics of its own.
+        keys = [*NORMALIZED_KEYS, *(true_state_key(k) for k in NORMALIZED_KEYS if k in copied)]
+        transforms.append(BatchVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True))
     # The episode reward is summed before scaling: logs and metrics read the reward as defined.
     transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
     return Compose(*transforms)

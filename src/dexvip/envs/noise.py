@@ -19,6 +19,10 @@ reproducible noise.
 Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
 are in physical units (metres, radians, pixel levels, action units).
 
+The noise-free values: :func:`true_state_copy`, placed before the noise transforms, keeps a copy of every
+observation they may change (``NOISED_KEYS``) under ``true_<key>``; a critic that reads the true state (an
+asymmetric actor-critic, ``agent.model.critic_inputs=true_state``) reads those copies.
+
 Noise presets (``conf/noise``); Supp. A gives the heavy values except the actuation sigma:
 
 =================  ======  =======  ============================================================
@@ -41,11 +45,26 @@ from typing import Any
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.envs.transforms import Transform
+from torchrl.envs.transforms import RenameTransform, Transform
 
 from dexvip.errors import UserError
 
 OBS_TYPES = ("state", "visual")
+# Every observation a noise transform below may change.
+NOISED_KEYS = ("joint_pos", "joint_vel", "aff_points", "hand_aff_dist", "rgb")
+TRUE_STATE_PREFIX = "true_"
+
+
+def true_state_key(key: str) -> str:
+    """The key of ``key``'s noise-free copy (``true_joint_pos``); a key no noise changes is its own."""
+    return TRUE_STATE_PREFIX + key if key in NOISED_KEYS else key
+
+
+def true_state_copy(keys) -> RenameTransform:
+    """Copies each of ``keys`` (of ``NOISED_KEYS``) to its ``true_state_key``, at reset and every step: put it
+    before the noise transforms, which then change the originals only."""
+    keys = list(keys)
+    return RenameTransform(in_keys=keys, out_keys=[true_state_key(k) for k in keys], create_copy=True)
 
 
 class NoiseConfigError(UserError):
