@@ -8,8 +8,8 @@ import numpy as np
 import torch
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
-from dexvip.envs.grasp_env import GraspEnv
 from dexvip.config import CriticInputs
+from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
 from dexvip.envs.normalization import BatchVecNorm
 from dexvip.rewards import RewardFunction, make_reward_function
