@@ -8,13 +8,16 @@ defaults:
   - reward: full
   # After the groups it sets: a method chooses the reward unless the command line does.
   - method: dexvip
+  # After the method: the same shaping terms whatever the method's reward.
+  - shaping: none
   - agent: ppo
   - collector: cpu
   - logger: csv
   - priors: bundled
   - eval: paper
-  - experiment: quickstart
+  # This file's own values, then the experiment preset, which may override them (e.g. checkpoint_interval).
   - _self_
+  - experiment: quickstart
 
 seed: 0
 device: cpu

@@ -13,7 +13,7 @@ OPTIONS = [(group, option.stem) for group in GROUPS for option in sorted((paths.
 
 
 def test_every_group_folder_has_options():
-    assert {"env", "obs", "objects", "noise", "reward", "method", "agent", "logger", "experiment", "priors"} <= set(GROUPS)
+    assert {"env", "obs", "objects", "noise", "reward", "method", "agent", "logger", "experiment", "priors", "shaping"} <= set(GROUPS)
 
 
 @pytest.mark.parametrize(("group", "option"), OPTIONS, ids=[f"{g}={o}" for g, o in OPTIONS])
@@ -28,6 +28,34 @@ def test_every_option_composes(group, option):
 def test_methods_set_their_reward_unless_the_command_line_does(method, reward):
     assert compose_config(f"method={method}").reward.name == reward
     assert compose_config(f"method={method}", "reward=aff_touch").reward.name == "aff_touch"
+
+
+METHODS = [option for group, option in OPTIONS if group == "method"]
+EXPERIMENTS = [option for group, option in OPTIONS if group == "experiment"]
+# The reward fields a method chooses; every other reward field belongs to the experiment (its shaping).
+METHOD_WEIGHTS = {"name", "succ", "aff", "pose", "touch", "com"}
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_method_gets_the_same_shaping_under_one_experiment(experiment):
+    shared = []
+    for method in METHODS:
+        cfg = compose_config(f"experiment={experiment}", f"method={method}")
+        reward = {k: v for k, v in cfg.reward.items() if k not in METHOD_WEIGHTS}
+        shared.append((cfg.shaping.name, cfg.env.action_mode, reward))
+    assert all(entry == shared[0] for entry in shared), experiment
+
+
+def test_the_paper_experiment_has_no_shaping_and_the_quickstart_names_its_own():
+    graff = compose_config("experiment=paper", "method=graff")
+    assert graff.shaping.name == "none"
+    weights = {k: graff.reward[k] for k in ("succ", "aff", "pose", "touch", "com", "lift", "table")}
+    assert weights == {"succ": 1.0, "aff": 1.0, "pose": 0.0, "touch": 0.0, "com": 0.0, "lift": 0.0, "table": 0.0}
+    assert graff.reward.aff_threshold == 0.0
+    quick = compose_config("method=graff")
+    assert quick.shaping.name == "cpu"
+    assert (quick.reward.lift, quick.reward.table, quick.reward.touch_fraction_threshold) == (20.0, 1.0, 0.1)
+    assert (quick.reward.succ, quick.reward.aff, quick.reward.pose) == (1.0, 1.0, 0.0)
 
 
 def test_seed_ranges_expand_into_a_multirun():

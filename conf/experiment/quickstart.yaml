@@ -9,10 +9,7 @@
 # - relative actions: each action moves the actuator targets by a small step, so the policy's Gaussian
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;
-# - shaping: R_lift pays for every centimetre the grasped object rises, R_table penalises the hand
-#   pressing on the table (a local optimum of R_aff and R_touch), and the touch gate of R_touch and
-#   R_pose is 10% of the sensors instead of the paper's 30% (which a policy that has not yet learned
-#   to wrap the object never reaches, so the hand-pose prior would never act);
+# - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift, R_table and a 10% touch gate;
 # - two collector processes of 10 worlds each (one per core), and a PPO update on two threads while they wait;
 # - two observations beyond the paper's: the actuator targets and the tracked affordance points;
 # - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
@@ -21,13 +18,10 @@
 defaults:
   - override /objects: quick
   - override /obs: state
+  - override /shaping: cpu
 
 env:
   action_mode: relative
-reward:
-  lift: 20.0
-  table: 1.0
-  touch_fraction_threshold: 0.1
 collector:
   total_frames: 1800000
   frames_per_batch: 4000

@@ -130,6 +130,13 @@ class RewardConfig:
 
 
 @dataclasses.dataclass
+class ShapingConfig:
+    """Which shaping the run adds to its method's reward (``conf/shaping/``; the weights it sets are in ``reward``)."""
+
+    name: str = MISSING
+
+
+@dataclasses.dataclass
 class MethodConfig:
     name: str = MISSING
     description: str = ""
@@ -242,6 +249,7 @@ class Config:
     objects: ObjectsConfig = field(default_factory=ObjectsConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    shaping: ShapingConfig = field(default_factory=ShapingConfig)
     method: MethodConfig = field(default_factory=MethodConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)

@@ -258,28 +258,50 @@ def cached_oracle_demos(env_cfg, assets: Sequence, per_object: int, report=print
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dexvip.demos", description="DAPG demonstrations from the oracle")
     sub = parser.add_subparsers(dest="command", required=True)
-    rec = sub.add_parser("record", help="record oracle demonstrations")
-    rec.add_argument("--objects", default="all", help="object set (conf/objects) or comma-separated names")
+    rec = sub.add_parser(
+        "record", help="record oracle demonstrations",
+        description="Record the oracle's demonstrations in the world of a training config: the overrides are "
+        "those of python -m dexvip.train (e.g. experiment=quickstart env.action_mode=absolute).",
+    )
+    rec.add_argument("overrides", nargs="*", help="training config overrides (group=option, key=value)")
+    rec.add_argument("--objects", help="object set (conf/objects) or comma-separated names; default: the config's objects")
     rec.add_argument("--per-object", type=int, default=25)
     rec.add_argument("--out", type=Path, default=Path("oracle_demos.npz"))
     rec.add_argument("--keep-failed", action="store_true", help="keep demonstrations that did not lift")
     args = parser.parse_args(argv)
     from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
 
     from dexvip import paths
+    from dexvip.config import register_configs
     from dexvip.sim.objects import LIBRARY, load_object, object_set
-    from dexvip.sim.oracle import register_configs
+    from dexvip.sim.world import action_mode_name, load_assets
 
     register_configs()
-    with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
-        # The oracle's own config (conf/oracle.yaml): the world and the controller's parameters.
-        cfg = compose("oracle")
     try:
-        objects = [o for o in args.objects.split(",")] if "," in args.objects or args.objects in LIBRARY else list(object_set(args.objects))
-        kept = record(cfg, [load_object(o) for o in objects], args.per_object, args.out, args.keep_failed)
+        with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
+            train_cfg = compose("config", overrides=list(args.overrides))
+    except (HydraException, OmegaConfBaseException) as error:
+        raise SystemExit(f"error: {str(error).splitlines()[0]}") from None
+    # The training world (env) with state observations, which demonstrations record, and the oracle's
+    # parameters (conf/oracle.yaml).
+    cfg = OmegaConf.create({
+        "env": train_cfg.env,
+        "obs": OmegaConf.load(paths.conf_dir() / "obs" / "state.yaml"),
+        "oracle": OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle,
+    })
+    try:
+        if args.objects is None:
+            assets = list(load_assets(train_cfg.objects))
+        else:
+            names = args.objects.split(",") if "," in args.objects or args.objects in LIBRARY else list(object_set(args.objects))
+            assets = [load_object(name) for name in names]
+        kept = record(cfg, assets, args.per_object, args.out, args.keep_failed)
     except UserError as error:
         raise SystemExit(f"error: {error}") from None
-    print(f"demos: {sum(kept.values())} kept for {sum(1 for v in kept.values() if v)}/{len(kept)} objects -> {args.out}")
+    print(f"demos: {sum(kept.values())} kept for {sum(1 for v in kept.values() if v)}/{len(kept)} objects "
+          f"({action_mode_name(cfg.env)} actions) -> {args.out}")
 
 
 if __name__ == "__main__":

@@ -322,7 +322,7 @@ def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None
 def _load_priors(path: str | None):
     if path is None:
         return None
-    from dexvip.evaluate import resolve_priors_path
+    from dexvip.evaluation.posture import resolve_priors_path
 
     try:
         from dexvip.priors import load_priors
@@ -333,24 +333,12 @@ def _load_priors(path: str | None):
         return None
 
 
-def _embed(features: np.ndarray, perplexity: float, seed: int) -> np.ndarray:
-    from sklearn.manifold import TSNE
-
-    perplexity = min(perplexity, max(1.0, (len(features) - 1) / 3.0))
-    return TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed).fit_transform(features)
-
-
-def human_pose_features(keypoints: np.ndarray) -> np.ndarray:
-    """(N, 63): 21 hand keypoints (N, 21, 3) about the wrist, divided by the hand's size (largest wrist distance)."""
-    centred = keypoints - keypoints[:, :1]
-    size = np.linalg.norm(centred, axis=2).max(axis=1)
-    return (centred / np.maximum(size, 1e-9)[:, None, None]).reshape(len(keypoints), -1)
-
-
 def plot_tsne(groups: dict[str, list[RunData]], reference: str, priors, path: Path, perplexity: float,
               seed: int) -> tuple[str | None, str]:
     """Human poses (priors' medoid hands) | robot final hand poses of the reference group (successful grasps,
     else all) with the priors' target poses. Returns the file name (or None) and a caption."""
+    # The priors' own TSNE helpers: the same hand normalisation (palm length, palm frame) as ``dexvip.priors tsne``.
+    from dexvip.priors.tsne import embed, human_features
     from dexvip.sim.adroit_model import ARM_JOINTS
 
     runs = [r for r in groups.get(reference, []) if r.poses is not None]
@@ -374,14 +362,13 @@ def plot_tsne(groups: dict[str, list[RunData]], reference: str, priors, path: Pa
     human_note = "no priors file: no human poses"
     if priors is not None and len(priors.objects) >= 3:
         human_names = list(priors.objects)
-        xy = _embed(human_pose_features(np.stack([priors.objects[n].human_keypoints for n in human_names])),
-                    perplexity, seed)
+        xy = embed(human_features(np.stack([priors.objects[n].human_keypoints for n in human_names])), seed, perplexity)
         for (x, y), name in zip(xy, human_names):
             axes[0].scatter(x, y, color=colours[name], s=40)
             axes[0].annotate(name, (x, y), fontsize=6)
         human_note = f"{len(human_names)} objects' consensus human poses (priors)"
     axes[0].set_title(f"human hand poses\n{human_note}", fontsize=9)
-    xy = _embed(robot.astype(np.float64), perplexity, seed)
+    xy = embed(robot.astype(np.float64), seed, perplexity)
     agent_xy, target_xy = xy[: len(joints)], xy[len(joints):]
     for name in dict.fromkeys(objects):
         mask = objects == name

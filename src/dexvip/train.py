@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; worker processes inherit it
 
 import copy
+import enum
 import functools
 import json
 import logging
@@ -31,6 +32,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import VecNormV2
 
+from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
@@ -384,13 +386,89 @@ def run(cfg: DictConfig) -> float:
         raise SystemExit(f"error: {error}") from None
 
 
+def override_text(value) -> str:
+    """A config value as it is written on Hydra's command line (``true``, ``[a,b]``, an enum's name)."""
+    if isinstance(value, enum.Enum):
+        return str(value.value)
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list):
+        return "[" + ",".join(override_text(v) for v in value) + "]"
+    return str(value)
+
+
+def preset_settings(experiment: str) -> list[str]:
+    """What ``conf/experiment/<experiment>.yaml`` sets, as ``key=value`` overrides (its group choices first)."""
+    path = paths.conf_dir() / "experiment" / f"{experiment}.yaml"
+    if not path.is_file():
+        return []
+    preset = OmegaConf.load(path)
+    choices = []
+    for entry in preset.pop("defaults", []):
+        for key, value in (entry.items() if isinstance(entry, DictConfig) else []):
+            choices.append(f"{key.removeprefix('override ').lstrip('/')}={value}")
+    flat = json.loads(json.dumps(OmegaConf.to_container(preset)))
+    values = []
+
+    def walk(node, prefix):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                walk(value, f"{prefix}{key}.")
+        else:
+            values.append(f"{prefix[:-1]}={override_text(node)}")
+
+    walk(flat, "")
+    return choices + values
+
+
+REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table")
+
+
+def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
+    """What this run is: method, reward terms with their weights and gates, shaping, objects, action mode,
+    observations, noise, critic and frame budget (printed at start, kept in ``summary.json``)."""
+    reward = cfg.reward
+    return {
+        "method": cfg.method.name,
+        "description": cfg.method.description,
+        "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
+        "touch_gate": float(reward.touch_fraction_threshold),
+        "aff_distance_cap_m": reward.aff_distance_cap,
+        "shaping": cfg.shaping.name,
+        "experiment": experiment,
+        "objects": [asset.name for asset in load_assets(cfg.objects)],
+        "action_mode": action_mode_name(cfg.env),
+        "obs": cfg.obs.name,
+        "noise": cfg.noise.name,
+        "critic_inputs": getattr(cfg.agent.model.critic_inputs, "value", cfg.agent.model.critic_inputs),
+        "seed": cfg.seed,
+        "total_frames": cfg.collector.total_frames,
+    }
+
+
+def log_run_header(run: dict) -> None:
+    """The run's description in a few lines, and what its experiment preset sets."""
+    weights = ", ".join(f"{name} {weight:g}" for name, weight in run["reward_weights"].items())
+    log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
+             run["seed"], run["total_frames"])
+    log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",
+             weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
+    log.info("world: objects %s; action_mode=%s obs=%s noise=%s critic_inputs=%s", ", ".join(run["objects"]),
+             run["action_mode"], run["obs"], run["noise"], run["critic_inputs"])
+    if run["experiment"]:
+        log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
+                 " ".join(preset_settings(run["experiment"])) or "nothing")
+
+
 def _run(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run = describe_run(cfg, HydraConfig.get().runtime.choices.get("experiment"))
+    log_run_header(run)
     trainer = Trainer(cfg, run_dir)
     try:
-        summary = trainer.train()
+        summary = {"run": run, **trainer.train()}
         if cfg.eval.after_training and trainer.frames >= cfg.collector.total_frames:
-            from dexvip.evaluate import evaluate_trainer
+            from dexvip.evaluation.runs import evaluate_trainer
 
             summary["evaluation"] = evaluate_trainer(trainer, cfg.eval.after_training_episodes_per_object)
     finally:

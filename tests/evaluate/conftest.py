@@ -25,7 +25,7 @@ def trained(tmp_path_factory):
 @pytest.fixture(scope="session")
 def evaluated(trained):
     """``evaluate_trainer(trained, 2)``: its returned summary and what it printed."""
-    from dexvip.evaluate import evaluate_trainer
+    from dexvip.evaluation.runs import evaluate_trainer
 
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):

@@ -18,19 +18,13 @@ from torchrl.envs import VecNormV2
 
 from dexvip import paths
 from dexvip.checkpoint import CheckpointError
-from dexvip.evaluate import (
-    EvaluationError,
-    PostureJudge,
-    WorldPolicy,
-    WorldSettings,
-    build_env,
-    episode_schedule,
-    evaluate_episodes,
-    observation_stats,
-    register_config,
-    run,
-    run_batch,
-)
+from dexvip.evaluation.cli import run
+from dexvip.evaluation.config import register_config
+from dexvip.evaluation.policies import ActorPolicy, WorldPolicy
+from dexvip.evaluation.posture import PostureJudge
+from dexvip.evaluation.protocol import EvaluationError, episode_schedule
+from dexvip.evaluation.rollout import evaluate_episodes, run_batch
+from dexvip.evaluation.worlds import WorldSettings, build_env, observation_stats
 from dexvip.metrics import Protocol
 from tests.conftest import compose_config, requires_render
 
@@ -90,8 +84,6 @@ def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
         before = {k: v.clone() for k, v in vecnorm.state_dict()["_extra_state"].items()}
         assert torch.allclose(before["loc.-|-.joint_pos"], trained_loc.expand_as(before["loc.-|-.joint_pos"]))
         specs = episode_schedule(("mug",), 3)
-        from dexvip.evaluate import ActorPolicy
-
         run_batch(env, ActorPolicy(trained.actor, cfg.agent.model, "state", 64), specs, protocol,
                   PostureJudge(None, {}))
         after = vecnorm.state_dict()["_extra_state"]
@@ -164,11 +156,20 @@ def test_robustness_grid_rescales_and_reweighs_the_object(trained, tmp_path, cap
     assert "success (%) by object mass" in capsys.readouterr().out
 
 
+def test_an_eval_option_sets_the_episodes_per_object_and_the_workers(trained, tmp_path):
+    # The run was trained with the paper's 100 episodes per object and one worker (cfg.eval): the option wins.
+    assert (trained.cfg.eval.episodes_per_object, trained.cfg.eval.workers) == (100, 1)
+    run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path}", "eval=paper",
+                        "eval.episodes_per_object=2", "eval.workers=2", "worlds=1", "stability=false"))
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["episodes"] == 2 and results["workers"] == 2
+    assert results["protocol"]["success_window"] == 50  # the option's constants, not the smoke run's 10
+
+
 @requires_render
 def test_video_of_an_episode_has_a_frame_every_few_steps(trained, tmp_path):
     import imageio.v3 as iio
 
-    from dexvip.evaluate import ActorPolicy
     from dexvip.video import VideoSettings
 
     cfg = trained.cfg

@@ -13,7 +13,9 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from dexvip import paths
-from dexvip.evaluate import EpisodeRecord, EpisodeSpec, Evaluation, write_evaluation, write_robustness
+from dexvip.evaluation.protocol import EpisodeSpec
+from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
+from dexvip.evaluation.writers import write_evaluation, write_robustness
 from dexvip.metrics import EpisodeResult, Protocol, summarize
 from dexvip.report import register_config, run
 

@@ -137,3 +137,23 @@ def test_unknown_method_or_reward_is_one_line(tmp_path):
         )
         assert result.returncode != 0 and "Traceback" not in result.stderr
         assert override.split("=")[0] in result.stderr
+
+
+@pytest.mark.parametrize("mode", ["absolute", "relative"])
+def test_demos_are_recorded_in_the_world_of_the_training_overrides(tmp_path, mode, capsys):
+    from dexvip.demos import main
+
+    out = tmp_path / "demos.npz"
+    main(["record", "experiment=smoke", f"env.action_mode={mode}", "--per-object", "1", "--keep-failed", "--out", str(out)])
+    assert f"({mode} actions)" in capsys.readouterr().out
+    assert str(read_demo_file(out)["action_mode"]) == mode
+    # The training config's objects when --objects is not given; 50-step episodes of experiment=smoke.
+    demos = load_demos(out, [load_object("mug_standin")], mode)
+    assert demos.frames.batch_size[0] == 50
+
+
+def test_a_bad_record_override_is_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "dexvip.demos", "record", "env.action_mod=relative"],
+                            cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0 and "Traceback" not in result.stderr
+    assert "env.action_mod" in result.stderr

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog, read_metrics
-from dexvip.train import Trainer
+from dexvip.train import Trainer, override_text, preset_settings
 from tests.conftest import compose_config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -53,6 +54,14 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
     assert state["config"]["seed"] == 0 and "env_transform" in state and "optimizer" in state
     assert (tmp_path / ".hydra" / "config.yaml").is_file()
     assert "success=" in result.stdout.splitlines()[-1] or "train summary" in result.stdout
+    # The start names the method and what the preset sets.
+    output = result.stdout + result.stderr
+    assert "method=dexvip (DexVIP" in output and "noise=none" in output
+    assert "reward: succ 1, aff 1, pose 1, touch 1; touch gate 0.3" in output and "shaping=none" in output
+    run = json.loads((tmp_path / "summary.json").read_text())["run"]
+    assert run["reward_weights"] == {"succ": 1.0, "aff": 1.0, "pose": 1.0, "touch": 1.0}
+    assert (run["objects"], run["action_mode"], run["total_frames"]) == (["mug_standin"], "absolute", 400)
+    assert "experiment=smoke sets (conf/experiment/smoke.yaml): objects=smoke obs=state env.episode_steps=50" in output
 
 
 @pytest.mark.slow
@@ -70,7 +79,7 @@ def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
 
 @pytest.mark.slow
 def test_two_collector_processes_train_checkpoint_their_statistics_and_resume(tmp_path):
-    from dexvip.evaluate import observation_stats
+    from dexvip.evaluation.worlds import observation_stats
 
     workers = ("collector.workers=2", "collector.frames_per_batch=400", "eval.after_training=false")
     first = train(f"hydra.run.dir={tmp_path}", *workers, "collector.total_frames=800")
@@ -210,3 +219,17 @@ def test_ctrl_c_with_collector_processes_writes_a_checkpoint_and_exits_cleanly(t
     state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert state["frames"] == records(tmp_path)[-1]["frames"] > 0
     assert "signal 2: checkpoint written" in (tmp_path / "train.log").read_text()
+
+
+def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
+    settings = preset_settings("quickstart")
+    assert settings[:3] == ["objects=quick", "obs=state", "shaping=cpu"]
+    cfg = compose_config()
+    assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name) == ("quick", "state", "cpu")
+    for setting in settings[3:]:
+        key, value = setting.split("=", 1)
+        node = OmegaConf.select(cfg, key)
+        node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
+        assert override_text(node) == value, key
+    assert "agent.model.motor_inputs=[joint_pos,joint_vel,hand_aff_dist,touch,ctrl_target,aff_points]" in settings
+    assert preset_settings("no_such_preset") == []

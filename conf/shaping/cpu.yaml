@@ -1,0 +1,14 @@
+# @package _global_
+# Shaping for a CPU budget (ours, not the paper's), the same for every method: it sets reward weights and the
+# touch gate after the method has chosen its reward, so method=graff under it is GRAFF's reward plus these.
+# - R_lift (weight 20): pays for every centimetre the grasped object rises; R_succ pays as much for an
+#   object scooped onto fingers lying on the table as for one held in the air.
+# - R_table (weight 1): -1 while the hand touches the table, a local optimum of R_aff and R_touch.
+# - the touch gate of R_touch and R_pose at 10% of the sensors instead of the paper's 30%, which a policy that
+#   has not yet learned to wrap the object never reaches (so the hand-pose prior would never act).
+shaping:
+  name: cpu
+reward:
+  lift: 20.0
+  table: 1.0
+  touch_fraction_threshold: 0.1

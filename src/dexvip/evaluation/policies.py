@@ -1,0 +1,97 @@
+"""The policies an evaluation runs, behind one interface (``start(env)`` at each batch, then
+``policy(tensordict, env)`` each step): the trained actor's deterministic action (the Gaussian's mean), or a
+scripted controller per world; and :func:`load_policy`, which rebuilds a run's actor and its normaliser
+statistics from a checkpoint. Both policies pickle, so worker processes rebuild them.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+from torchrl.envs import TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint
+from dexvip.evaluation.worlds import observation_stats
+
+
+class ActorPolicy:
+    """The actor's deterministic action (the Gaussian's mean). Pickles as its weights and model config, so a
+    worker process rebuilds it."""
+
+    def __init__(self, actor, model_cfg: Any, obs: str, image_size: int):
+        self.actor = actor
+        self._spec = (OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig)
+                      else dict(model_cfg), obs, image_size)
+
+    def start(self, env: TransformedEnv) -> None:
+        del env
+
+    def __call__(self, tensordict: TensorDictBase, env: TransformedEnv) -> TensorDictBase:
+        del env
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            return self.actor(tensordict)
+
+    def __getstate__(self):
+        return {"spec": self._spec, "weights": {k: v.detach().clone() for k, v in self.actor.state_dict().items()}}
+
+    def __setstate__(self, state):
+        from dexvip.agents.models import make_actor_critic
+
+        model_cfg, obs, image_size = state["spec"]
+        actor, _ = make_actor_critic(OmegaConf.create(model_cfg), obs, 30, image_size)
+        actor.load_state_dict(state["weights"])
+        self.__init__(actor, model_cfg, obs, image_size)
+
+
+class WorldPolicy:
+    """A scripted controller per world: ``factory(task)`` gives a callable ``(physics) -> action`` in
+    [-1, 1]^30 (e.g. ``lambda task: OraclePolicy(task, OracleParams())``), made anew for each batch of episodes.
+    Reads the simulator, not the observations. ``factory`` must pickle to run in worker processes."""
+
+    def __init__(self, factory: Callable):
+        self.factory = factory
+        self._controllers: list = []
+
+    def start(self, env: TransformedEnv) -> None:
+        self._controllers = [self.factory(world.task) for world in env.base_env.composer_envs]
+
+    def __call__(self, tensordict: TensorDictBase, env: TransformedEnv) -> TensorDictBase:
+        worlds = env.base_env.composer_envs
+        actions = np.stack([control(world.physics) for control, world in zip(self._controllers, worlds)])
+        tensordict.set("action", torch.as_tensor(actions, dtype=torch.float32))
+        return tensordict
+
+
+def load_policy(checkpoint: str | os.PathLike, obs: str | None = None) -> tuple[DictConfig, ActorPolicy, dict, dict]:
+    """The run config, deterministic policy, normaliser statistics and raw state of a checkpoint;
+    one-line ``CheckpointError`` for a missing, torn or incompatible one."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from dexvip.agents.models import make_actor_critic
+    from dexvip.config import Config
+
+    state = load_checkpoint(checkpoint)
+    try:
+        # On the current schema, so fields added since the run was trained take their defaults.
+        cfg = OmegaConf.merge(OmegaConf.structured(Config), state["config"])
+        if obs is not None:
+            check_compatible(state, obs, checkpoint)
+        actor, _ = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
+        # The actor's parameters as the PPO loss holds them (ClipPPOLoss's state_dict, "actor_network_params.*").
+        prefix = "actor_network_params."
+        actor.load_state_dict({k[len(prefix):]: v for k, v in state["loss"].items() if k.startswith(prefix)})
+        stats = observation_stats(state["env_transform"]) if cfg.collector.normalize_observations else None
+    except CheckpointError:
+        raise
+    except (KeyError, RuntimeError, ValueError, TypeError, OmegaConfBaseException) as error:
+        raise CheckpointError(
+            f"checkpoint {checkpoint} does not match its own config or this code: {str(error).splitlines()[0]}"
+        ) from None
+    return cfg, ActorPolicy(actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size), stats, state

@@ -1,0 +1,129 @@
+"""Whole evaluations of training runs: one checkpoint as ``conf/evaluate.yaml`` configures it (the run's config
+from the checkpoint, the command line's noise and protocol if given), a trainer's in-memory actor at the end of
+training, or every run of a sweep with the mean ± std over them. Each writes its results to the run's ``eval/``
+(or ``out_dir``) and prints the table; ``video.episodes_per_object=k`` records the first ``k`` episodes of each
+object as mp4 in ``videos/``, ``robustness.enabled=true`` adds the robustness grid.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from dexvip.evaluation.config import EvaluateConfig
+from dexvip.evaluation.policies import ActorPolicy, load_policy
+from dexvip.evaluation.posture import PostureJudge, resolve_priors_path
+from dexvip.evaluation.protocol import EvaluationError, episode_schedule, evaluation_protocol, run_object_names
+from dexvip.evaluation.robustness import evaluate_robustness
+from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
+from dexvip.evaluation.tables import format_robustness, format_sweep, report_evaluation, summary_line
+from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats
+from dexvip.evaluation.writers import json_safe, write_evaluation, write_robustness
+from dexvip.metrics import aggregate_summaries
+
+
+def run_description(cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None) -> dict:
+    return {
+        "checkpoint": checkpoint,
+        "method": cfg.method.name,
+        "obs": cfg.obs.name,
+        "noise": noise_name,
+        "trained_noise": cfg.noise.name,
+        "seed": int(cfg.seed),
+        "frames": frames,
+        "objects": list(run_object_names(cfg)),
+        "priors": resolve_priors_path(cfg.priors.path),
+    }
+
+
+def default_out_dir(checkpoint: Path) -> Path:
+    """``<run>/eval`` for ``<run>/checkpoints/<file>``, else ``eval`` beside the checkpoint."""
+    parent = checkpoint.resolve().parent
+    return (parent.parent if parent.name == "checkpoints" else parent) / "eval"
+
+
+def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out_dir: str | None = None) -> Evaluation:
+    """Evaluate one checkpoint as configured by ``ecfg`` (``conf/evaluate.yaml``), write and print the results."""
+    checkpoint = Path(checkpoint)
+    cfg, policy, stats, state = load_policy(checkpoint, ecfg.expected_obs)
+    world_cfg = evaluation_world_config(cfg, ecfg.noise)
+    # An eval=<option> of the command line replaces the run's whole protocol, its episode count and workers too.
+    eval_cfg = ecfg.eval if ecfg.eval is not None else cfg.eval
+    protocol = evaluation_protocol(cfg, eval_cfg, ecfg.stability)
+    n = ecfg.episodes_per_object if ecfg.episodes_per_object is not None else int(eval_cfg.episodes_per_object)
+    names = run_object_names(cfg)
+    video = _video_settings(ecfg.video)
+    specs = episode_schedule(names, n, list(ecfg.only_objects), ecfg.video.episodes_per_object if video else 0)
+    posture = PostureJudge(resolve_priors_path(ecfg.priors_file or cfg.priors.path), dict(cfg.reward.pose_weights))
+    out = Path(out_dir) if out_dir else default_out_dir(checkpoint)
+    workers = ecfg.workers if ecfg.workers is not None else int(eval_cfg.workers)
+    settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
+    evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, ecfg.worlds, workers, ecfg.seed,
+                                   video, out / "videos")
+    run = run_description(cfg, world_cfg.noise.name, str(checkpoint), int(state.get("frames", 0)))
+    write_evaluation(out, evaluation, {**run, "eval_seed": ecfg.seed})
+    report_evaluation(evaluation, out)
+    if ecfg.robustness.enabled:
+        grid = evaluate_robustness(settings, policy, names, protocol, posture, ecfg, workers)
+        write_robustness(out, grid, run)
+        print(format_robustness(grid))
+    return evaluation
+
+
+def _video_settings(video_cfg: Any):
+    if not video_cfg.episodes_per_object:
+        return None
+    from dexvip.video import VideoSettings
+
+    try:
+        return VideoSettings(int(video_cfg.height), int(video_cfg.width), int(video_cfg.fps), int(video_cfg.every))
+    except ValueError as error:
+        raise EvaluationError(str(error)) from None
+
+
+def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
+    """Evaluate a trainer's in-memory actor at the end of training, with its env's normaliser statistics and
+    the noise it trained with, on ``episodes_per_object`` episodes per object (in process, one batch of worlds
+    per ``collector.worlds_per_worker``). Writes ``<run>/eval/``, prints the table and the summary line, and
+    returns the overall metrics (None where undefined) with the speed."""
+    cfg = trainer.cfg
+    stats = observation_stats(trainer.env.transform.state_dict()) if cfg.collector.normalize_observations else None
+    protocol = evaluation_protocol(cfg, cfg.eval, stability=True)
+    names = run_object_names(cfg)
+    specs = episode_schedule(names, episodes_per_object)
+    posture = PostureJudge(resolve_priors_path(cfg.priors.path), dict(cfg.reward.pose_weights))
+    policy = ActorPolicy(trainer.actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
+    world_cfg = evaluation_world_config(cfg)
+    settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
+    evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, int(cfg.collector.worlds_per_worker),
+                                   1, int(cfg.seed))
+    out = trainer.run_dir / "eval"
+    run = run_description(cfg, cfg.noise.name, str(trainer.checkpoint_path), int(trainer.frames))
+    write_evaluation(out, evaluation, {**run, "eval_seed": int(cfg.seed)})
+    report_evaluation(evaluation, out)
+    print(summary_line(evaluation.overall))
+    return json_safe({**evaluation.overall, "episodes_per_second": evaluation.episodes_per_second, "out_dir": str(out)})
+
+
+def sweep_checkpoints(sweep: str | os.PathLike) -> list[Path]:
+    root = Path(sweep)
+    if not root.is_dir():
+        raise EvaluationError(f"sweep dir not found: {root}")
+    found = sorted(root.glob("**/checkpoints/last.pt"))
+    if not found:
+        raise EvaluationError(f"sweep dir {root} holds no run checkpoint (*/checkpoints/last.pt)")
+    return found
+
+
+def evaluate_sweep(ecfg: EvaluateConfig) -> dict:
+    """Evaluate every run of ``ecfg.sweep`` (each into its own ``<run>/eval``) and print mean ± std over runs."""
+    evaluations = []
+    for checkpoint in sweep_checkpoints(ecfg.sweep):
+        print(f"== {checkpoint}")
+        evaluations.append(evaluate_checkpoint(ecfg, checkpoint))
+    aggregate = aggregate_summaries([e.overall for e in evaluations])
+    print(format_sweep(aggregate, len(evaluations), sum(len(e.records) for e in evaluations)))
+    return {key: value["mean"] for key, value in aggregate.items()}
