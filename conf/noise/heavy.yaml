@@ -7,3 +7,6 @@ pixel_amplitude: 5
 tracking_std: 0.01
 freeze_frames: 20
 freeze_prob: 0.01
+# Training only: [start, end] frames over which every source rises from 0 to the values above (null: full
+# noise from the first frame, as in the paper). Evaluation always applies the full noise.
+ramp_frames: null

@@ -108,6 +108,9 @@ class NoiseConfig:
     tracking_std: float = 0.0
     freeze_frames: int = 0
     freeze_prob: float = 0.0
+    # Training only: [start, end] frames over which every source rises from 0 to its value (null: full
+    # noise from the first frame, the paper's). Evaluation always applies the full noise.
+    ramp_frames: Optional[list[int]] = None
 
 
 @dataclasses.dataclass

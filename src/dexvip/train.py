@@ -440,6 +440,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "action_mode": action_mode_name(cfg.env),
         "obs": cfg.obs.name,
         "noise": cfg.noise.name,
+        "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "critic_inputs": getattr(cfg.agent.model.critic_inputs, "value", cfg.agent.model.critic_inputs),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
@@ -453,8 +454,10 @@ def log_run_header(run: dict) -> None:
              run["seed"], run["total_frames"])
     log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",
              weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
+    ramp = run["noise_ramp_frames"]
+    noise = run["noise"] + (f" (rising from 0 over frames {ramp[0]}-{ramp[1]})" if ramp and run["noise"] != "none" else "")
     log.info("world: objects %s; action_mode=%s obs=%s noise=%s critic_inputs=%s", ", ".join(run["objects"]),
-             run["action_mode"], run["obs"], run["noise"], run["critic_inputs"])
+             run["action_mode"], run["obs"], noise, run["critic_inputs"])
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")

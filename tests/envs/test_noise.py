@@ -14,6 +14,7 @@ from torchrl.envs.utils import check_env_specs
 from dexvip.envs.noise import (
     ActuationNoise,
     NoiseConfigError,
+    NoiseRamp,
     PerceptionNoise,
     ProprioceptiveNoise,
     TrackingNoise,
@@ -280,3 +281,33 @@ def test_make_noise_transforms():
         make_noise_transforms(HEAVY, "pixels")
     with pytest.raises(NoiseConfigError, match="freeze_prob"):
         make_noise_transforms(SimpleNamespace(**{**vars(HEAVY), "freeze_prob": 1.5}), "state")
+
+
+def test_the_ramp_scales_every_source_from_zero_to_full_over_its_frames():
+    torch.manual_seed(0)
+    ramped = SimpleNamespace(**{**vars(HEAVY), "freeze_prob": 0.0, "ramp_frames": [64 * 10, 64 * 30]})
+    transforms = make_noise_transforms(ramped, "visual", frames_per_step=64)
+    ramp = transforms[0]
+    assert isinstance(ramp, NoiseRamp) and all(t.ramp_scale == 0.0 for t in transforms[1:])
+    env = TransformedEnv(FakeGraspEnv((64,)), Compose(*transforms))
+    noisy, clean = rollout(env, 40, value=0.5), clean_rollout((64,), 40, value=0.5)
+    next_noisy, next_clean = noisy["next"], clean["next"]
+    # Step k's next observation is noised at scale clip((k + 1 - 10) / 20, 0, 1).
+    for key, std in (("joint_pos", 0.01), ("aff_points", 0.01)):
+        diff = next_noisy[key] - next_clean[key]
+        assert torch.equal(diff[:, :9], torch.zeros_like(diff[:, :9])), key
+        assert diff[:, 19].std().item() == pytest.approx(0.5 * std, rel=0.15), key
+        assert diff[:, 30:].std().item() == pytest.approx(std, rel=0.05), key
+    applied = next_noisy["applied_action"] - 0.5
+    assert applied[:, 30:].std().item() == pytest.approx(0.05, rel=0.05)
+    assert (next_noisy["rgb"][:, :9] == next_clean["rgb"][:, :9]).all()
+    assert ramp.frames == 64 * 40 and ramp.scale == 1.0
+    # The step count is in the state dict: a resumed run continues the ramp.
+    assert int(env.transform.state_dict()["transforms.0.steps"]) == 40
+
+
+def test_without_training_frames_there_is_no_ramp_and_a_bad_ramp_is_named():
+    ramped = SimpleNamespace(**{**vars(HEAVY), "ramp_frames": [100, 200]})
+    assert not any(isinstance(t, NoiseRamp) for t in make_noise_transforms(ramped, "state"))
+    with pytest.raises(NoiseConfigError, match="noise.ramp_frames"):
+        make_noise_transforms(SimpleNamespace(**{**vars(HEAVY), "ramp_frames": [200, 100]}), "state", frames_per_step=1)

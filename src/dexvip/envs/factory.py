@@ -73,7 +73,8 @@ def make_env(
     # The noise transforms draw from this process's torch RNG (a collector process starts unseeded).
     torch.manual_seed(seed)
     env = TransformedEnv(
-        make_base_env(cfg, worlds, seed, physics_threads=physics_threads), make_env_transforms(cfg, normalize)
+        make_base_env(cfg, worlds, seed, physics_threads=physics_threads),
+        make_env_transforms(cfg, normalize, training_frames_per_step=worlds * cfg.collector.workers),
     )
     if transform_state is not None:
         env.transform.load_state_dict(transform_state)
@@ -90,13 +91,14 @@ def true_state_keys(cfg) -> list[str]:
     return [key for key in NOISED_KEYS if key != "rgb" or cfg.obs.name == "visual"]
 
 
-def make_env_transforms(cfg, normalize: bool) -> Compose:
+def make_env_transforms(cfg, normalize: bool, training_frames_per_step: int | None = None) -> Compose:
     """The transforms ``make_env`` puts on its base env (noise-free copies for a true-state critic, noise,
     normalisation, episode reward and length), for envs built around ``make_base_env`` directly (evaluation:
-    rescaled or reweighted objects, in process)."""
+    rescaled or reweighted objects, in process). A training env passes ``training_frames_per_step`` (training
+    frames per step of this env), which ``noise.ramp_frames`` counts in; without it the noise is full."""
     copied = true_state_keys(cfg)
     transforms = [true_state_copy(copied)] if copied else []
-    transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name)
+    transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step)
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy

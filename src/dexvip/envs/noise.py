@@ -19,6 +19,10 @@ reproducible noise.
 Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
 are in physical units (metres, radians, pixel levels, action units).
 
+A training curriculum: :class:`NoiseRamp`, placed before the noise transforms, scales every source (its
+standard deviations, pixel amplitude and freeze probability) from 0 to its configured value over a span of
+training frames (``noise.ramp_frames``); evaluation builds no ramp and always sees the full noise.
+
 The noise-free values: :func:`true_state_copy`, placed before the noise transforms, keeps a copy of every
 observation they may change (``NOISED_KEYS``) under ``true_<key>``; a critic that reads the true state (an
 asymmetric actor-critic, ``agent.model.critic_inputs=true_state``) reads those copies.
@@ -80,7 +84,51 @@ def _unbounded_specs(observation_spec: Composite, keys: list) -> Composite:
     return observation_spec
 
 
-class ProprioceptiveNoise(Transform):
+class NoiseRamp(Transform):
+    """The share of the configured noise that applies now: 0 up to ``start`` training frames, rising linearly
+    to 1 at ``end``, 1 after. It counts the env's steps (a persistent buffer, so checkpoints hold it and a
+    resumed run continues the ramp); a step of this process's env is ``frames_per_step`` training frames (its
+    worlds times the collector processes, which step alike)."""
+
+    def __init__(self, start: int, end: int, frames_per_step: int):
+        if not 0 <= start < end:
+            raise NoiseConfigError(f"noise.ramp_frames must be [start, end] with 0 <= start < end, got [{start}, {end}]")
+        super().__init__()
+        self.start, self.end, self.frames_per_step = int(start), int(end), int(frames_per_step)
+        self.register_buffer("steps", torch.zeros((), dtype=torch.long))
+
+    @property
+    def frames(self) -> int:
+        return int(self.steps) * self.frames_per_step
+
+    @property
+    def scale(self) -> float:
+        return min(1.0, max(0.0, (self.frames - self.start) / (self.end - self.start)))
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        self.steps += 1
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return tensordict_reset
+
+
+class _RampedNoise:
+    """A noise transform's share of its configured scale: the ramp's, or all of it without one. The ramp is
+    held outside the module tree (a list), so its counter is in the state dict once, under the ramp itself."""
+
+    _ramp: list
+
+    def set_ramp(self, ramp: NoiseRamp | None) -> None:
+        self._ramp = [ramp] if ramp is not None else []
+
+    @property
+    def ramp_scale(self) -> float:
+        ramp = getattr(self, "_ramp", [])
+        return ramp[0].scale if ramp else 1.0
+
+
+class ProprioceptiveNoise(_RampedNoise, Transform):
     """Additive zero-mean Gaussian noise of standard deviation ``std`` on ``joint_pos`` and ``joint_vel``.
 
     Applied to every observation, including the one returned by reset. ``std`` is in the observations' own
@@ -94,7 +142,7 @@ class ProprioceptiveNoise(Transform):
         self.std = float(std)
 
     def _apply_transform(self, obs: torch.Tensor) -> torch.Tensor:
-        return obs + self.std * torch.randn_like(obs)
+        return obs + self.std * self.ramp_scale * torch.randn_like(obs)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset)
@@ -103,7 +151,7 @@ class ProprioceptiveNoise(Transform):
         return _unbounded_specs(observation_spec, self.out_keys)
 
 
-class ActuationNoise(Transform):
+class ActuationNoise(_RampedNoise, Transform):
     """Additive zero-mean Gaussian noise of standard deviation ``std`` (action units) on the ``action``.
 
     Runs as an inverse transform: the env steps with ``clip(action + noise, -1, 1)`` while the collected data
@@ -117,10 +165,10 @@ class ActuationNoise(Transform):
         self.std = float(std)
 
     def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
-        return (action + self.std * torch.randn_like(action)).clamp(-1.0, 1.0)
+        return (action + self.std * self.ramp_scale * torch.randn_like(action)).clamp(-1.0, 1.0)
 
 
-class PerceptionNoise(Transform):
+class PerceptionNoise(_RampedNoise, Transform):
     """Integer pixel noise, uniform in [-amplitude, amplitude], on the uint8 ``rgb`` image, clipped to [0, 255].
 
     Drawn independently for every pixel and channel; the image stays uint8.
@@ -135,7 +183,8 @@ class PerceptionNoise(Transform):
     def _apply_transform(self, rgb: torch.Tensor) -> torch.Tensor:
         if rgb.dtype != torch.uint8:
             raise NoiseConfigError(f"PerceptionNoise expects a uint8 'rgb' observation, got {rgb.dtype}")
-        noise = torch.randint(-self.amplitude, self.amplitude + 1, rgb.shape, dtype=torch.int16, device=rgb.device)
+        amplitude = round(self.amplitude * self.ramp_scale)
+        noise = torch.randint(-amplitude, amplitude + 1, rgb.shape, dtype=torch.int16, device=rgb.device)
         return (rgb.to(torch.int16) + noise).clamp(0, 255).to(torch.uint8)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -151,7 +200,7 @@ def hand_affordance_distances(hand_points: torch.Tensor, aff_points: torch.Tenso
     return diff.norm(dim=-1).flatten(-2)
 
 
-class TrackingNoise(Transform):
+class TrackingNoise(_RampedNoise, Transform):
     """Noisy object tracking: Gaussian noise on ``aff_points`` and tracking failures that freeze them.
 
     Every step, a tracker that is not frozen emits ``aff_points + N(0, std^2)`` (independent per coordinate,
@@ -188,13 +237,13 @@ class TrackingNoise(Transform):
 
     def _draw_freezes(self, batch_shape: torch.Size, device: torch.device) -> torch.Tensor:
         """Frames to freeze after a fresh emission: ``freeze_frames`` with probability ``freeze_prob``, else 0."""
-        starts = torch.rand(batch_shape, device=device) < self.freeze_prob
+        starts = torch.rand(batch_shape, device=device) < self.freeze_prob * self.ramp_scale
         return starts.long() * self.freeze_frames
 
     def _emit(self, next_tensordict: TensorDictBase, held: torch.Tensor) -> torch.Tensor:
         """Write the emitted points (held ones where ``held``, fresh noisy ones elsewhere) and the distances."""
         clean = next_tensordict.get("aff_points")
-        fresh = clean + self.std * torch.randn_like(clean)
+        fresh = clean + self.std * self.ramp_scale * torch.randn_like(clean)
         points = torch.where(held[..., None, None], self._held_points, fresh)
         self._held_points = points
         next_tensordict.set("aff_points", points)
@@ -230,13 +279,16 @@ class TrackingNoise(Transform):
         return _unbounded_specs(observation_spec, self.out_keys)
 
 
-def make_noise_transforms(noise_cfg: Any, obs: str) -> list[Transform]:
+def make_noise_transforms(noise_cfg: Any, obs: str, frames_per_step: int | None = None) -> list[Transform]:
     """The noise transforms enabled in ``noise_cfg``, for observation type ``obs`` ("state" or "visual").
 
     ``noise_cfg`` has the fields ``proprio_std``, ``action_std``, ``pixel_amplitude``, ``tracking_std``,
     ``freeze_frames`` and ``freeze_prob``; a value of 0 or None disables its source. Tracking noise is enabled
     when it has Gaussian noise or freezes (``freeze_frames`` and ``freeze_prob`` both non-zero). Perception
     noise is only built for ``obs="visual"`` (the state observation has no image).
+
+    Training passes ``frames_per_step`` (training frames per step of this env): with ``noise_cfg.ramp_frames``
+    set, a :class:`NoiseRamp` then comes first and scales the others. Evaluation passes None: full noise.
     """
     if obs not in OBS_TYPES:
         raise NoiseConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
@@ -256,4 +308,12 @@ def make_noise_transforms(noise_cfg: Any, obs: str) -> list[Transform]:
                 freeze_prob=noise_cfg.freeze_prob if freezes else 0.0,
             )
         )
+    ramp_frames = getattr(noise_cfg, "ramp_frames", None)
+    if transforms and ramp_frames and frames_per_step is not None:
+        if len(ramp_frames) != 2:
+            raise NoiseConfigError(f"noise.ramp_frames must be [start, end] training frames, got {list(ramp_frames)}")
+        ramp = NoiseRamp(ramp_frames[0], ramp_frames[1], frames_per_step)
+        for transform in transforms:
+            transform.set_ramp(ramp)
+        transforms.insert(0, ramp)
     return transforms
