@@ -252,9 +252,10 @@ class Trainer:
         return make_collector(self.cfg, self.actor, frames, self.env if self.in_process else None, self._resume_env_state)
 
     def _fetch_worker_statistics(self, collector) -> None:
-        """Copy worker 0's normaliser statistics into this process's env (what checkpoints and the DAPG
-        term read); each worker keeps its own, fed by the same distribution of worlds."""
-        if self.in_process or not self.cfg.collector.normalize_observations:
+        """Copy worker 0's env state (normaliser statistics, the noise ramp's step count) into this process's
+        env, which checkpoints and the DAPG term read; each worker keeps its own, fed by the same distribution
+        of worlds."""
+        if self.in_process or not self.env.transform.state_dict():
             return
         try:
             env_state = collector.state_dict()["worker0"]["env_state_dict"]

@@ -96,6 +96,19 @@ def test_two_collector_processes_train_checkpoint_their_statistics_and_resume(tm
 
 
 @pytest.mark.slow
+def test_the_noise_ramp_counts_every_collector_process_frames_into_the_checkpoint(tmp_path):
+    result = train(f"hydra.run.dir={tmp_path}", "collector.workers=2", "collector.frames_per_batch=400",
+                   "collector.total_frames=800", "eval.after_training=false", "collector.normalize_observations=false",
+                   "noise=heavy", "noise.ramp_frames=[0,100000]")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "noise=heavy (rising from 0 over frames 0-100000)" in result.stdout + result.stderr
+    state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["env_transform"]
+    (steps,) = [value for key, value in state.items() if key.endswith(".steps")]
+    # 2 processes x 2 worlds: each step of worker 0's env is 4 training frames.
+    assert int(steps) * 4 == 800
+
+
+@pytest.mark.slow
 def test_seed_range_makes_one_run_per_seed_with_different_results(tmp_path):
     result = train("seed=0..1", f"hydra.sweep.dir={tmp_path}", "eval.after_training=false", "collector.total_frames=200")
     assert result.returncode == 0, result.stderr[-2000:]
