@@ -202,3 +202,20 @@ def test_scripted_oracle_succeeds_on_an_object_it_lifts():
     lifted = [r.spec.object_name for r in evaluation.records if r.result.lifted]
     assert lifted, "the oracle lifted none of the quick objects"
     assert all(evaluation.per_object[name]["success"] > 0 for name in lifted)
+
+
+def test_the_oracle_evaluated_as_a_policy_scores_functionality_on_the_object_it_grasps_by_its_region(tmp_path, capsys):
+    """The metric's reference: the oracle grasps the real door knob at its affordance region (it lifts it at
+    every yaw), so Functionality must see it."""
+    import json
+
+    from dexvip.evaluation.oracle import main
+
+    main(["experiment=smoke", "objects=custom", "objects.names=[door_knob]", "env.episode_steps=200",
+          "env.action_mode=absolute", "--episodes-per-object", "1", "--out", str(tmp_path)])
+    assert capsys.readouterr().out.strip().splitlines()[-1].startswith("success=100.0")
+    result = json.loads((tmp_path / "results.json").read_text())
+    assert result["run"]["policy"] == "oracle" and result["run"]["action_mode"] == "absolute"
+    door_knob = result["per_object"]["door_knob"]
+    assert door_knob["success"] == 100.0 and door_knob["functionality"] == 100.0
+    assert 0.0 < door_knob["posture"] <= 100.0
