@@ -4,7 +4,7 @@ TorchRL's ``DMControlWrapper`` refuses composer environments and seeds a random 
 not use, so this is a small ``EnvBase`` of its own around ``dexvip.sim``'s composer environment. One
 instance steps ``N`` composer worlds in turn and returns one TensorDict of batch ``[N]``: TorchRL's
 per-step cost (TensorDict building, transforms, the policy's forward pass) is then paid once for ``N``
-worlds instead of once per world, which is most of the difference between ~300 and ~2000 frames/s on CPU.
+worlds instead of once per world.
 
 It outputs float32 observations, the reward of a ``RewardFunction`` with every term under
 ``reward_terms``, and per-step flags (grasped, lifted, touch fraction, object index, divergence).

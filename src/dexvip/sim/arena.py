@@ -38,7 +38,7 @@ class TableArena(composer.Arena):
         self._mjcf_root.visual.quality.shadowsize = 0
         self._mjcf_root.visual.quality.offsamples = 0
         # Coarser spheres and capsules (MuJoCo: 28 slices x 16 stacks): the hand's collision capsules are most of
-        # the triangles the CPU rasteriser draws, and at 64x64 pixels the facets do not show (measured 1.7x frames/s).
+        # the triangles the CPU rasteriser draws, and at 64x64 pixels the facets do not show.
         self._mjcf_root.visual.quality.numslices = 12
         self._mjcf_root.visual.quality.numstacks = 6
         getattr(self._mjcf_root.visual, "global").offwidth = 640

@@ -26,8 +26,7 @@ class LatestValueUpdater(composer_updater.Updater):
     observation at a control step is each observable's value at the last substep. Composer gets there through
     per-observable schedules and deques (``prepare_for_next_control_step`` plans an update, ``update`` pops it
     and inserts a copy, ``get_observation`` reads a copy); this evaluates each observable once, at that
-    substep, and hands out that copy. Together with ``GraspEnvironment``'s direct step, measured on the same
-    motion: a control step went from 1.29x to 1.17x the bare physics (median of 3 A/B runs of 16 episodes).
+    substep, and hands out that copy (the same observations, tested bit for bit against composer's).
     Any other schedule runs composer's own code (``direct`` is then False).
     """
 

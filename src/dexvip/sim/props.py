@@ -1,6 +1,6 @@
 """The grasped object as a composer entity that holds a whole object set and switches between them.
 
-Switching objects must not recompile the MJCF (a recompile costs 60-80 ms per reset). So one free body
+Switching objects must not recompile the MJCF at every reset. So one free body
 carries every object of the set, each in a jointless child body of its own (rigidly attached, same frame);
 at each episode one object is made active: its geoms collide and are drawn, every other object's child body
 and geoms are disabled (``contype = conaffinity = 0``) and moved to a hidden geom group, and the free body's

@@ -2,8 +2,8 @@
 
 dm_control's camera observables render RGB and depth in two passes; here one ``mjr_render`` fills the
 offscreen buffer and one ``mjr_readPixels`` reads both. Shadows and reflections are off (the arena's
-materials) and the hand's visual meshes are hidden in favour of its collision capsules, which is what
-makes ~200 frames/s on one CPU core possible. The affordance map is the tracked affordance points
+materials) and the hand's visual meshes are hidden in favour of its collision capsules, which draw far
+fewer triangles. The affordance map is the tracked affordance points
 projected through the same pinhole camera and splatted into the image: no second render. Points behind
 the camera or outside the image are dropped; occlusion is not tested (the points are tracked, Supp. F).
 """
