@@ -65,7 +65,7 @@ def main() -> None:
     right.plot(x, y, marker=".")
     right.set_xlabel("frames (millions)")
     right.set_ylabel("training success rate (per 100k frames)")
-    right.set_title("experiment=quickstart, one seed", fontsize=9)
+    right.set_title("experiment=quickstart (one seed, one collector process)", fontsize=9)
     right.set_ylim(0, 1)
     right.grid(alpha=0.3)
     fig.tight_layout()
