@@ -5,9 +5,11 @@ success_window: 50
 # Stability: 1 N on the object in each of six directions, 50 steps each, while the policy acts.
 perturbation_force: 1.0
 perturbation_steps: 50
-# Functionality: mean distance (m) from the hand points to their nearest ground-truth affordance point.
+# Functionality: mean distance (m) from the hand points to their nearest ground-truth affordance point at the
+# last step, at most this. The paper defines neither threshold: both are this project's choices (the scripted
+# oracle, which grasps at the region, scores 81.0 under it: results/oracle/README.md).
 functionality_threshold: 0.03
-# Posture: 100 * max(0, 1 - mean |joint error| / scale); 0 at this mean error (degrees) or more.
+# Posture: 100 * max(0, 1 - mean |joint error| / scale); 0 at this mean error (degrees) or more (ours too).
 posture_scale_deg: 45.0
 workers: 1
 after_training: true
