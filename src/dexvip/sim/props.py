@@ -9,8 +9,8 @@ object whatever the size of the set.
 
 Why a child body per object: MuJoCo's broadphase bounds and filters bodies, and its midphase walks one
 bounding-volume tree per body. With every object's pieces in one body, the body's box is the union of all
-objects and its tree holds every piece, so inactive objects still cost collision time (measured: the cup
-stepped 24% slower in the 27-object set than alone). A disabled child body is skipped by the broadphase.
+objects and its tree holds every piece, so inactive objects still cost collision time. A disabled child body
+is skipped by the broadphase.
 """
 
 from __future__ import annotations
