@@ -28,7 +28,7 @@ def oracle_frame(object_name: str, size: int = 480) -> np.ndarray:
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         cfg = compose("oracle", overrides=["objects=custom", f"objects.names=[{object_name}]"])
     env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
-    params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.oracle.items()})
+    params = OracleParams.from_config(cfg.oracle)
     oracle = OraclePolicy(env.task, params)
     env.task.select_next_episode(0, 0.0)
     timestep = env.reset()

@@ -166,7 +166,7 @@ def record(cfg, assets: Sequence, per_object: int, out: Path, keep_failed: bool,
     from dexvip.sim.oracle import OracleParams, OraclePolicy
     from dexvip.sim.world import action_mode_name, make_world
 
-    params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in OmegaConf.to_container(cfg.oracle).items()})
+    params = OracleParams.from_config(cfg.oracle)
     buffers: dict[str, list] = {k: [] for k in (*WIDTHS, "objects", "yaws", "lifted")}
     kept: dict[str, int] = {}
     low, high = np.deg2rad(cfg.env.yaw_range_deg)

@@ -46,7 +46,7 @@ from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 from dexvip.seeds import derived_seed
-from dexvip.sim.world import action_mode_name, load_assets
+from dexvip.sim.world import action_mode_name, choice_name, load_assets
 from dexvip.warning_filters import ignore_unavoidable_warnings
 
 # At import: a spawned collector process imports this module (as __mp_main__) before TorchRL's collectors.
@@ -408,7 +408,7 @@ def preset_settings(experiment: str) -> list[str]:
     for entry in preset.pop("defaults", []):
         for key, value in (entry.items() if isinstance(entry, DictConfig) else []):
             choices.append(f"{key.removeprefix('override ').lstrip('/')}={value}")
-    flat = json.loads(json.dumps(OmegaConf.to_container(preset)))
+    flat = OmegaConf.to_container(preset)
     values = []
 
     def walk(node, prefix):
@@ -442,7 +442,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "obs": cfg.obs.name,
         "noise": cfg.noise.name,
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
-        "critic_inputs": getattr(cfg.agent.model.critic_inputs, "value", cfg.agent.model.critic_inputs),
+        "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
     }

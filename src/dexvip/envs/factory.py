@@ -14,7 +14,7 @@ from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_cop
 from dexvip.envs.normalization import BatchVecNorm
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.objects.library import stands_for
-from dexvip.sim.world import load_assets, make_world
+from dexvip.sim.world import choice_name, load_assets, make_world
 
 # Observations whose running mean and std the agent sees instead of raw values (m, rad, rad/s). Touch is
 # already 0/1 and images are scaled in the model.
@@ -85,8 +85,7 @@ def make_env(
 def true_state_keys(cfg) -> list[str]:
     """The observations the env also delivers noise-free (``true_<key>``): those noise may change, when the
     critic reads the true state (``agent.model.critic_inputs=true_state``); none otherwise."""
-    choice = cfg.agent.model.critic_inputs
-    if getattr(choice, "value", choice) != CriticInputs.true_state.value:
+    if choice_name(cfg.agent.model.critic_inputs) != CriticInputs.true_state.value:
         return []
     return [key for key in NOISED_KEYS if key != "rgb" or cfg.obs.name == "visual"]
 

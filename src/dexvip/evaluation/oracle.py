@@ -39,8 +39,7 @@ class OracleFactory:
     def __call__(self, task):
         from dexvip.sim.oracle import OracleParams, OraclePolicy
 
-        fields = {k: tuple(v) if isinstance(v, list) else v for k, v in self.params.items()}
-        return OraclePolicy(task, OracleParams(**fields))
+        return OraclePolicy(task, OracleParams.from_config(self.params))
 
 
 def oracle_world_config(cfg: DictConfig) -> DictConfig:

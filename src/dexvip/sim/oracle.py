@@ -113,6 +113,12 @@ class OracleParams:
     cup_fingers: tuple[float, float, float] = (1.6, 1.6, 1.6)
     cup_thumb: tuple[float, float, float, float, float] = (0.5, 1.3, 0.26, 0.5, -1.2)
 
+    @classmethod
+    def from_config(cls, node) -> OracleParams:
+        """From the ``oracle`` node of ``conf/oracle.yaml`` (a DictConfig or a dict; its lists become tuples)."""
+        fields = OmegaConf.to_container(node) if OmegaConf.is_config(node) else dict(node)
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+
 
 @dataclasses.dataclass(frozen=True)
 class RegionShape:
@@ -531,8 +537,7 @@ def run(cfg) -> dict[str, list[EpisodeResult]]:
     """Evaluate the oracle on ``cfg.objects`` (an ``OracleRunConfig``) and print per-object rates, then the summary."""
     from dexvip.sim.world import load_assets, make_world
 
-    fields = OmegaConf.to_container(cfg.oracle)
-    params = OracleParams(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+    params = OracleParams.from_config(cfg.oracle)
     env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=cfg.seed)
     results = evaluate(env, OraclePolicy(env.task, params), cfg.yaws)
     print(summary_line(results))
