@@ -22,8 +22,11 @@ defaults:
 seed: 0
 device: cpu
 resume: false
-# Collected frames between periodic checkpoints.
+# A checkpoint (checkpoints/last.pt) at every multiple of this many collected frames, and at the end.
 checkpoint_interval: 100000
+# Also keep the newest k periodic checkpoints under their frame counts (checkpoints/frames_<n>.pt; 0: none),
+# e.g. for eval.select_from.
+checkpoints_kept: 0
 
 hydra:
   run:

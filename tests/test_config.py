@@ -26,7 +26,8 @@ def test_every_option_composes(group, option):
     ("method", "reward"), [("dexvip", "full"), ("graff", "aff"), ("touch", "touch"), ("com", "com"), ("noprior", "succ"), ("dapg", "succ")]
 )
 def test_methods_set_their_reward_unless_the_command_line_does(method, reward):
-    assert compose_config(f"method={method}").reward.name == reward
+    cfg = compose_config(f"method={method}")
+    assert cfg.reward.name == cfg.method.reward == reward
     assert compose_config(f"method={method}", "reward=aff_touch").reward.name == "aff_touch"
 
 
@@ -69,3 +70,14 @@ def test_seed_ranges_expand_into_a_multirun():
 def test_a_wrong_type_fails_at_composition():
     with pytest.raises(Exception, match="lr"):
         compose_config("agent.ppo.lr=fast")
+
+
+def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation():
+    quick = compose_config("experiment=quickstart", "method=graff")
+    compare = compose_config("experiment=cpu_compare", "method=graff")
+    assert compare.reward == quick.reward and compare.env == quick.env and compare.agent == quick.agent
+    assert compare.objects == quick.objects and compare.shaping == quick.shaping and compare.noise == quick.noise
+    assert (compare.collector.workers, compare.collector.worlds_per_worker) == (2, 10)
+    assert compare.collector.total_frames == 1_200_000 and compare.resume
+    assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)
+    assert compare.eval.after_training_episodes_per_object >= 20

@@ -14,3 +14,9 @@ posture_scale_deg: 45.0
 workers: 1
 after_training: true
 after_training_episodes_per_object: 4
+# The policy evaluated after training (ours; the paper evaluates its final policy): 1 is the final one; k > 1
+# picks, among the run's newest k kept checkpoints (checkpoints_kept >= k), the one of highest success on
+# selection_episodes_per_object validation episodes per object at yaws between the test yaws (the midpoints
+# of equal intervals of [0°, 180°]), the later one on a tie.
+select_from: 1
+selection_episodes_per_object: 10

@@ -6,6 +6,8 @@ defaults:
 
 method:
   name: dapg
+  # The reward it is defined with (the defaults above); another reward= makes the run a variant of it.
+  reward: succ
   description: "DAPG: demonstration-augmented policy gradient"
   bc_weight_initial: 0.1
   bc_weight_decay: 0.95

@@ -5,4 +5,6 @@ defaults:
 
 method:
   name: dexvip
+  # The reward it is defined with (the defaults above); another reward= makes the run a variant of it.
+  reward: full
   description: "DexVIP: affordance, touch and the hand-pose prior from video"

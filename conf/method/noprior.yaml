@@ -5,4 +5,6 @@ defaults:
 
 method:
   name: noprior
+  # The reward it is defined with (the defaults above); another reward= makes the run a variant of it.
+  reward: succ
   description: "No prior: grasp success only"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -52,3 +53,34 @@ def check_compatible(state: dict[str, Any], obs: str, path: str | os.PathLike) -
     saved = state["config"]["obs"]["name"]
     if saved != obs:
         raise CheckpointError(f"checkpoint {path} was trained with obs={saved}, not obs={obs}")
+
+
+SNAPSHOT_PREFIX = "frames_"
+
+
+def snapshot_path(checkpoint_dir: str | os.PathLike, frames: int) -> Path:
+    """The frame-stamped copy of a run's checkpoint at ``frames`` collected frames."""
+    return Path(checkpoint_dir) / f"{SNAPSHOT_PREFIX}{frames:010d}.pt"
+
+
+def kept_snapshots(checkpoint_dir: str | os.PathLike) -> list[Path]:
+    """A run's frame-stamped checkpoints (``snapshot_path``), oldest first."""
+    return sorted(Path(checkpoint_dir).glob(f"{SNAPSHOT_PREFIX}[0-9]*.pt"))
+
+
+def keep_snapshot(checkpoint: str | os.PathLike, frames: int, keep: int) -> Path:
+    """Copy ``checkpoint`` to its frame-stamped name beside it (atomically, as ``save_checkpoint`` writes) and
+    delete all but the newest ``keep`` copies."""
+    checkpoint = Path(checkpoint)
+    target = snapshot_path(checkpoint.parent, frames)
+    handle, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=checkpoint.parent)
+    os.close(handle)
+    try:
+        shutil.copyfile(checkpoint, tmp)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    for old in kept_snapshots(checkpoint.parent)[:-keep]:
+        old.unlink()
+    return target

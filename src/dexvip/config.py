@@ -142,6 +142,8 @@ class ShapingConfig:
 @dataclasses.dataclass
 class MethodConfig:
     name: str = MISSING
+    # The reward option the method is defined with; a run under another reward is a variant of the method.
+    reward: str = ""
     description: str = ""
     bc_weight_initial: float = 0.0
     bc_weight_decay: float = 1.0
@@ -239,6 +241,8 @@ class EvalConfig:
     workers: int = 1
     after_training: bool = True
     after_training_episodes_per_object: int = 4
+    select_from: int = 1
+    selection_episodes_per_object: int = 10
 
 
 @dataclasses.dataclass
@@ -247,6 +251,7 @@ class Config:
     device: str = "cpu"
     resume: bool = False
     checkpoint_interval: int = MISSING
+    checkpoints_kept: int = 0
     env: EnvConfig = field(default_factory=EnvConfig)
     obs: ObsConfig = field(default_factory=ObsConfig)
     objects: ObjectsConfig = field(default_factory=ObjectsConfig)

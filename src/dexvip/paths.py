@@ -36,3 +36,16 @@ def cache_dir() -> Path:
         return Path(override).expanduser()
     xdg = os.environ.get("XDG_CACHE_HOME")
     return (Path(xdg) if xdg else Path.home() / ".cache") / "dexvip"
+
+
+def code_version() -> str | None:
+    """The checkout's commit (``git describe --always --dirty``: ``-dirty`` when files differ from it), or None
+    outside a git checkout."""
+    import subprocess
+
+    try:
+        done = subprocess.run(["git", "-C", str(repo_root()), "describe", "--always", "--dirty"],
+                              capture_output=True, text=True, timeout=10, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() or None

@@ -36,7 +36,7 @@ from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
-from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, save_checkpoint
+from dexvip.checkpoint import CheckpointError, check_compatible, keep_snapshot, load_checkpoint, save_checkpoint
 from dexvip.cli import run_hydra
 from dexvip.config import register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
@@ -319,10 +319,14 @@ class Trainer:
                 # Saved inside the loop, never after it: an exhausted collector may reset its env once more,
                 # which would put one observation too many into the saved normaliser statistics.
                 finished = self.frames >= total or self._stop_signal is not None
-                if finished or self.frames - last_checkpoint >= cfg.checkpoint_interval:
+                # At every multiple of the interval, so a resumed run checkpoints at the same frames.
+                periodic = self.frames // cfg.checkpoint_interval > last_checkpoint // cfg.checkpoint_interval
+                if finished or periodic:
                     self._fetch_worker_statistics(collector)
                     self.save()
                     last_checkpoint = self.frames
+                    if cfg.checkpoints_kept and self._stop_signal is None:
+                        keep_snapshot(self.checkpoint_path, self.frames, cfg.checkpoints_kept)
                 if self._stop_signal is not None:
                     log.warning("signal %d: checkpoint written at %d frames, exiting", self._stop_signal, self.frames)
                     break
@@ -399,13 +403,16 @@ def override_text(value) -> str:
 
 
 def preset_settings(experiment: str) -> list[str]:
-    """What ``conf/experiment/<experiment>.yaml`` sets, as ``key=value`` overrides (its group choices first)."""
+    """What ``conf/experiment/<experiment>.yaml`` sets, as ``key=value`` overrides (its group choices first),
+    with what the presets it builds on (its defaults list's own entries) set, its own values last."""
     path = paths.conf_dir() / "experiment" / f"{experiment}.yaml"
     if not path.is_file():
         return []
     preset = OmegaConf.load(path)
-    choices = []
+    inherited, choices = [], []
     for entry in preset.pop("defaults", []):
+        if isinstance(entry, str):
+            inherited += preset_settings(entry)
         for key, value in (entry.items() if isinstance(entry, DictConfig) else []):
             choices.append(f"{key.removeprefix('override ').lstrip('/')}={value}")
     flat = OmegaConf.to_container(preset)
@@ -419,7 +426,11 @@ def preset_settings(experiment: str) -> list[str]:
             values.append(f"{prefix[:-1]}={override_text(node)}")
 
     walk(flat, "")
-    return choices + values
+    settings = {}
+    for setting in inherited + choices + values:
+        settings.pop(setting.split("=", 1)[0], None)  # a later value of a key replaces the earlier one
+        settings[setting.split("=", 1)[0]] = setting
+    return list(settings.values())
 
 
 REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table")
@@ -445,6 +456,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
+        "code_version": paths.code_version(),
     }
 
 
@@ -469,6 +481,13 @@ def _run(cfg: DictConfig) -> float:
     run = describe_run(cfg, HydraConfig.get().runtime.choices.get("experiment"))
     log_run_header(run)
     trainer = Trainer(cfg, run_dir)
+    summary_path = run_dir / "summary.json"
+    previous = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    if trainer.frames >= cfg.collector.total_frames and "evaluation" in previous:
+        # A resumed sweep job that finished and was evaluated before: nothing to redo.
+        trainer.close()
+        print(f"train summary: run already complete and evaluated ({summary_path})")
+        return previous["success_rate"]
     try:
         summary = {"run": run, **trainer.train()}
         if cfg.eval.after_training and trainer.frames >= cfg.collector.total_frames:
@@ -477,7 +496,7 @@ def _run(cfg: DictConfig) -> float:
             summary["evaluation"] = evaluate_trainer(trainer, cfg.eval.after_training_episodes_per_object)
     finally:
         trainer.close()
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    summary_path.write_text(json.dumps(summary, indent=2))
     log.info("summary: %s", summary)
     print(f"train summary: frames={summary['frames']} success_rate={summary['success_rate']:.3f} "
           f"lift_rate={summary['lift_rate']:.3f} fps={summary['fps']:.0f} run_dir={run_dir}")

@@ -246,3 +246,18 @@ def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
         assert override_text(node) == value, key
     assert "agent.model.motor_inputs=[joint_pos,joint_vel,hand_aff_dist,touch,ctrl_target,aff_points]" in settings
     assert preset_settings("no_such_preset") == []
+
+
+def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
+    settings = preset_settings("cpu_compare")
+    assert settings[:3] == ["objects=quick", "obs=state", "shaping=cpu"]
+    assert "agent.ppo.lr=0.0001" in settings and "checkpoint_interval=100000" in settings
+    assert "checkpoint_interval=200000" not in settings
+    cfg = compose_config("experiment=cpu_compare")
+    for setting in settings[3:]:
+        key, value = setting.split("=", 1)
+        if key.startswith("hydra."):
+            continue
+        node = OmegaConf.select(cfg, key)
+        node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
+        assert override_text(node) == value, key

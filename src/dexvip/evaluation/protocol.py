@@ -51,10 +51,12 @@ class EpisodeSpec:
 
 
 def episode_schedule(
-    object_names: Sequence[str], episodes_per_object: int, selected: Sequence[str] = (), record_per_object: int = 0
+    object_names: Sequence[str], episodes_per_object: int, selected: Sequence[str] = (), record_per_object: int = 0,
+    held_out: bool = False,
 ) -> list[EpisodeSpec]:
     """``episodes_per_object`` episodes per object (all of ``object_names``, or the ``selected`` ones) at yaws
-    evenly spaced over [0, π] (0 alone for one episode)."""
+    evenly spaced over [0, π] (0 alone for one episode); ``held_out``: at the midpoints of ``episodes_per_object``
+    equal intervals of [0, π] instead, the validation yaws of checkpoint selection."""
     if episodes_per_object < 1:
         raise EvaluationError(f"episodes_per_object={episodes_per_object}: at least one episode per object")
     unknown = [name for name in selected if name not in object_names]
@@ -62,7 +64,10 @@ def episode_schedule(
         raise EvaluationError(
             f"object '{unknown[0]}' is not in the run's object set ({', '.join(object_names)})"
         )
-    yaws = np.linspace(0.0, np.pi, episodes_per_object) if episodes_per_object > 1 else np.zeros(1)
+    if held_out:
+        yaws = (np.arange(episodes_per_object) + 0.5) * np.pi / episodes_per_object
+    else:
+        yaws = np.linspace(0.0, np.pi, episodes_per_object) if episodes_per_object > 1 else np.zeros(1)
     return [
         EpisodeSpec(index, name, k, float(yaw), record=k < record_per_object)
         for index, name in enumerate(object_names)

@@ -7,6 +7,7 @@ object as mp4 in ``videos/``, ``robustness.enabled=true`` adds the robustness gr
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,8 @@ def run_description(cfg: DictConfig, noise_name: str, checkpoint: str | None, fr
     return {
         "checkpoint": checkpoint,
         "method": cfg.method.name,
+        "reward": cfg.reward.name,
+        "method_reward": cfg.method.reward,
         "obs": cfg.obs.name,
         "noise": noise_name,
         "trained_noise": cfg.noise.name,
@@ -85,24 +88,39 @@ def _video_settings(video_cfg: Any):
 
 
 def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
-    """Evaluate a trainer's in-memory actor at the end of training, with its env's normaliser statistics and
-    the noise it trained with, on ``episodes_per_object`` episodes per object (in process, one batch of worlds
-    per ``collector.worlds_per_worker``). Writes ``<run>/eval/``, prints the table and the summary line, and
-    returns the overall metrics (None where undefined) with the speed."""
+    """Evaluate a run at the end of training, under the noise it trained with, on ``episodes_per_object``
+    episodes per object (in process, one batch of worlds per ``collector.worlds_per_worker``): the trainer's
+    in-memory actor with its env's normaliser statistics, or with ``eval.select_from`` > 1 the kept checkpoint
+    :func:`~dexvip.evaluation.selection.select_checkpoint` picks (its scores in ``eval/selection.json``).
+    Writes ``<run>/eval/``, prints the table and the summary line, and returns the overall metrics (None where
+    undefined) with the speed."""
+    from dexvip.evaluation.selection import select_checkpoint, selection_candidates
+
     cfg = trainer.cfg
-    stats = observation_stats(trainer.env.transform.state_dict()) if cfg.collector.normalize_observations else None
+    out = trainer.run_dir / "eval"
+    candidates = selection_candidates(cfg, trainer.checkpoint_path.parent)
+    selection = None
+    if candidates:
+        checkpoint, scores = select_checkpoint(cfg, candidates)
+        _, policy, stats, state = load_policy(checkpoint, cfg.obs.name)
+        frames = int(state["frames"])
+        selection = {"chosen": str(checkpoint), "frames": frames, "candidates": scores}
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "selection.json").write_text(json.dumps(json_safe(selection), indent=2))
+        print("checkpoint selection (validation success %): " + ", ".join(
+            f"{s['frames']} frames {s['success']:.1f}" for s in scores) + f" -> {frames} frames")
+    else:
+        checkpoint, frames = trainer.checkpoint_path, int(trainer.frames)
+        stats = observation_stats(trainer.env.transform.state_dict()) if cfg.collector.normalize_observations else None
+        policy = ActorPolicy(trainer.actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
     protocol = evaluation_protocol(cfg, cfg.eval, stability=True)
-    names = run_object_names(cfg)
-    specs = episode_schedule(names, episodes_per_object)
+    specs = episode_schedule(run_object_names(cfg), episodes_per_object)
     posture = PostureJudge(resolve_priors_path(cfg.priors.path), dict(cfg.reward.pose_weights))
-    policy = ActorPolicy(trainer.actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
-    world_cfg = evaluation_world_config(cfg)
-    settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
+    settings = WorldSettings(OmegaConf.to_container(evaluation_world_config(cfg)), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, int(cfg.collector.worlds_per_worker),
                                    1, int(cfg.seed))
-    out = trainer.run_dir / "eval"
-    run = run_description(cfg, cfg.noise.name, str(trainer.checkpoint_path), int(trainer.frames))
-    write_evaluation(out, evaluation, {**run, "eval_seed": int(cfg.seed)})
+    run = run_description(cfg, cfg.noise.name, str(checkpoint), frames)
+    write_evaluation(out, evaluation, {**run, "eval_seed": int(cfg.seed), "selection": selection})
     report_evaluation(evaluation, out)
     print(summary_line(evaluation.overall))
     return json_safe({**evaluation.overall, "episodes_per_second": evaluation.episodes_per_second, "out_dir": str(out)})
