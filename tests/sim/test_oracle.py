@@ -71,7 +71,7 @@ def test_heading_goes_across_a_handle_and_towards_a_round_object():
     assert heading_candidates(None, toward=0.7, step=0.05)[0] == pytest.approx(0.7, abs=0.03)
 
 
-def oracle_world(name: str):
+def oracle_world(name: str, *overrides: str):
     from hydra.core.config_store import ConfigStore
 
     from dexvip.sim.objects import load_object
@@ -79,7 +79,7 @@ def oracle_world(name: str):
 
     ConfigStore.instance().store(name="oracle_schema", node=OracleRunConfig)
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
-        cfg = compose("oracle")
+        cfg = compose("oracle", overrides=list(overrides))
     return make_world(cfg.env, cfg.obs, [load_object(name)], seed=0)
 
 
@@ -135,3 +135,16 @@ def test_oracle_lifts_a_real_object_with_its_grasp_type(name, grasp_type):
     result = run_episode(env, oracle, 0, 0.0)
     assert oracle.plan.grasp_type is grasp_type
     assert result.lifted and result.final_height > 0.05
+
+
+def test_oracle_lifts_under_relative_actions_along_its_planned_path():
+    # The quickstart's world: each action moves the actuator targets at most 2% of their range.
+    env = oracle_world("door_knob_standin", "env.action_mode=relative")
+    oracle = OraclePolicy(env.task, OracleParams())
+    env.task.select_next_episode(0, 0.5)
+    timestep = env.reset()
+    lifted_steps = 0
+    while not timestep.last():
+        timestep = env.step(oracle(env.physics))
+        lifted_steps += env.task.quantities.lifted
+    assert env.task.quantities.lifted and lifted_steps >= 50

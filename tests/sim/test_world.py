@@ -236,6 +236,34 @@ def test_relative_actions_move_the_targets_by_steps_from_the_initial_pose():
     assert (task.action_from_ctrl(low) == -1.0).all()
 
 
+def test_the_step_towards_a_pose_keeps_its_direction_under_relative_actions():
+    cfg = compose_config("objects=quick", "env.action_mode=relative")
+    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    env.reset()
+    task = env.task
+    low, high = env.physics.model.actuator_ctrlrange.T
+    far = low + np.linspace(0.1, 0.9, 30) * (high - low)
+    steps = (far - task.ctrl_target) / (cfg.env.relative_action_step * (high - low))
+    assert np.abs(steps).max() > 1.0
+    # The longest step along the line to the pose: the farthest actuator a full step, the others in proportion
+    # (clipped actuator by actuator, the nearer ones would arrive first and the path would bend).
+    np.testing.assert_allclose(task.action_towards_ctrl(far), steps / np.abs(steps).max(), rtol=1e-12)
+    gap = far - task.ctrl_target
+    near = task.ctrl_target + 0.5 * cfg.env.relative_action_step * (high - low) * np.sign(gap)
+    np.testing.assert_allclose(task.action_towards_ctrl(near), 0.5 * np.sign(gap), rtol=1e-9)
+    env.step(task.action_towards_ctrl(near))
+    np.testing.assert_allclose(task.ctrl_target, near, rtol=1e-12)
+
+
+def test_the_step_towards_a_pose_is_the_absolute_action_under_absolute_actions():
+    cfg = compose_config("objects=quick", "env.action_mode=absolute")
+    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=0)
+    env.reset()
+    low, high = env.physics.model.actuator_ctrlrange.T
+    pose = low + np.linspace(-0.2, 1.2, 30) * (high - low)
+    assert np.array_equal(env.task.action_towards_ctrl(pose), env.task.action_from_ctrl(pose))
+
+
 def test_an_unknown_action_mode_fails_at_start_naming_the_field():
     with pytest.raises(Exception, match="action_mode"):
         compose_config("env.action_mode=delta")

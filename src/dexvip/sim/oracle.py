@@ -452,7 +452,9 @@ class OraclePolicy:
         return np.array([targets[j] for j in adroit_model.JOINTS[len(IK_JOINTS):]])
 
     def __call__(self, physics) -> np.ndarray:
-        """The action in [-1, 1]^30 for the current state of the task's world."""
+        """The action in [-1, 1]^30 for the current state of the task's world. Under relative actions it steps
+        the actuator targets along the straight line to the plan's (``GraspTask.action_towards_ctrl``): clipped
+        actuator by actuator, the hand would leave the planned path and knock the object over."""
         step = int(round(physics.data.time / self._task.control_timestep))
         key = (id(physics), self._task.episode_yaw, self._task.objects.active_index)
         if self._episode_key != key or step == 0:
@@ -468,7 +470,7 @@ class OraclePolicy:
         hand = self._hand_targets(
             self.plan.grasp_type, ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end)
         )
-        return self._task.action_from_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
+        return self._task.action_towards_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
 
 
 # ----- command line ------------------------------------------------------------------------------------------

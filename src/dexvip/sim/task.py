@@ -356,6 +356,17 @@ class GraspTask(composer.Task):
         """Actuator targets (rad or m) for an action in [-1, 1]^30 under ``action_mode=absolute``."""
         return self._ctrl_low + (_unit_clip(action) + 1.0) * self._ctrl_half_span
 
+    def action_towards_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+        """The action moving the actuator targets towards ``ctrl`` (rad or m, clipped to the actuators' ranges):
+        ``action_from_ctrl`` under ``absolute``; under ``relative``, the longest step along the straight line to
+        it (every actuator's step scaled alike), so the targets follow a path between poses, not each actuator
+        its own clipped step."""
+        if self._relative_step is None:
+            return self.action_from_ctrl(ctrl)
+        step = (np.clip(ctrl, self._ctrl_low, self._ctrl_high) - self._ctrl_target) / self._relative_step
+        peak = float(np.max(np.abs(step)))
+        return step / peak if peak > 1.0 else step
+
     def action_from_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
         """The action in [-1, 1]^30 that moves the actuator targets to ``ctrl`` (rad or m) at the next step:
         exactly under ``absolute``; under ``relative``, as far towards it as one step goes."""
