@@ -11,6 +11,9 @@ out_dir: null
 reference: null
 # Priors file for the TSNE's human and target poses (null: the runs' priors.path).
 priors_file: null
+# The scripted oracle's evaluation (its results.json, python -m dexvip.evaluation.oracle), shown as the
+# reference for Functionality and Posture, e.g. results/oracle/metrics/results.json (null: no oracle section).
+oracle_results: null
 # Bootstrap intervals: coverage, resamples, generator seed (also the TSNE's).
 confidence: 0.95
 resamples: 2000

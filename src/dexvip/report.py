@@ -1,9 +1,10 @@
 """Figures and tables from run and sweep dirs: ``python -m dexvip.report dirs=[<sweep or run>,...]``.
 
 A run dir holds ``metrics.jsonl`` (training) and/or ``eval/`` (``python -m dexvip.evaluate``); a sweep dir holds
-runs at any depth. Runs group by method and noise (from ``eval/results.json``, else ``.hydra/config.yaml``);
-the runs of a group are its seeds. Written to ``out_dir`` (default ``<first dir>/report``), indexed by
-``index.md``:
+runs at any depth. Runs group by method, reward and noise (from ``eval/results.json``, else
+``.hydra/config.yaml``): a run whose reward is not its method's own is a variant, its own group
+(``dexvip (reward aff_touch)``); the runs of a group are its seeds. Written to ``out_dir`` (default
+``<first dir>/report``), described by ``README.md``:
 
 - ``training_curves.png``: training success rate vs frames, one line per group (mean over seeds, ±1 std shaded);
 - ``metrics.png``: the four metrics per method, mean ± std over seeds, noisy runs hatched beside clean ones
@@ -11,10 +12,14 @@ the runs of a group are its seeds. Written to ``out_dir`` (default ``<first dir>
 - ``tsne.png``: TSNE of the priors' human hand poses and of the robot's final hand poses (successful grasps of
   the reference method) with the priors' target poses (Supp. C);
 - ``robustness.png``: success over object mass × scale per group (Supp. E.2);
-- ``index.md``: those figures and tables of mean ± std over seeds, bootstrap confidence intervals over
-  episodes, per-object results, and paired comparisons of the reference method with the others (bootstrap
-  interval of the mean paired difference and probability of improvement, TorchRL's ``paired_comparison``),
-  each number with its seeds and episodes.
+- ``README.md``: first the summary table of mean ± std over seeds, ending with the line
+  ``dexvip_vs_graff posture=<p> success=<p>`` (paired probabilities of improvement), then the paper's questions
+  answered from the data (Posture, Success, speed of learning, Functionality), those figures, bootstrap
+  confidence intervals over episodes, per-object results, paired comparisons of the reference method with the
+  others (bootstrap interval of the mean paired difference and probability of improvement, TorchRL's
+  ``paired_comparison``), each number with its seeds and episodes; the scripted oracle's results if
+  ``oracle_results`` names them; last the command line and the runs' code versions;
+- ``summary.csv``: mean and std over seeds of every metric per group.
 
 Paired episodes: the same object and yaw of the same seed rank (the k-th seed of one group against the k-th
 of the other), so they differ only by the method. Functionality and Posture pair the episodes
@@ -29,6 +34,8 @@ import json
 import logging
 import math
 import os
+import shlex
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Optional
@@ -37,6 +44,7 @@ import numpy as np
 from omegaconf import MISSING, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from dexvip import paths
 from dexvip.errors import UserError
 from dexvip.logs import read_metrics
 from dexvip.metrics import METRICS, aggregate_summaries, bootstrap_interval, mean_std, paired_difference
@@ -45,6 +53,10 @@ log = logging.getLogger("dexvip.report")
 
 METRIC_TITLES = {"success": "Success", "stability": "Stability", "functionality": "Functionality", "posture": "Posture"}
 EPISODE_COLUMNS = {"success": "success", "stability": "stable", "functionality": "functional", "posture": "posture"}
+BASELINE = "graff"  # the method the summary line and the questions compare the reference with
+AFFORDANCE_METHODS = ("dexvip", "graff")  # rewarded for touching the affordance region
+CONTROLS = ("com", "noprior")  # no affordance reward: what the affordance methods' Functionality is held against
+LEARNING_WINDOW = 100_000  # frames over which the speed-of-learning answer averages the training success
 
 
 class ReportError(UserError):
@@ -59,6 +71,7 @@ class ReportConfig:
     out_dir: Optional[str] = None
     reference: Optional[str] = None
     priors_file: Optional[str] = None
+    oracle_results: Optional[str] = None
     confidence: float = MISSING
     resamples: int = MISSING
     seed: int = MISSING
@@ -72,6 +85,8 @@ class RunData:
 
     path: Path
     method: str
+    reward: str | None  # the reward the run trained with; None for older runs, which do not record it
+    method_reward: str | None  # the reward its method is defined with (``method.reward``)
     noise: str
     seed: int
     metrics: list[dict]
@@ -80,14 +95,29 @@ class RunData:
     robustness: dict | None
     poses: dict | None
     priors_path: str | None
+    code_version: str | None  # ``summary.json``'s, written when training ends
+
+    @property
+    def variant_reward(self) -> str | None:
+        """The reward if the run replaced its method's own (a variant of the method), else None."""
+        known = self.reward is not None and self.method_reward is not None
+        return self.reward if known and self.reward != self.method_reward else None
+
+    @property
+    def setting(self) -> str:
+        """The group name without the noise: what the bars of one colour share in ``metrics.png``."""
+        return group_name(self.method, "none", self.variant_reward)
 
     @property
     def group(self) -> str:
-        return group_name(self.method, self.noise)
+        return group_name(self.method, self.noise, self.variant_reward)
 
 
-def group_name(method: str, noise: str) -> str:
-    return method if noise in ("none", "") else f"{method} (noise {noise})"
+def group_name(method: str, noise: str, variant_reward: str | None = None) -> str:
+    """``dexvip``, ``dexvip (noise heavy)``, ``dexvip (reward aff_touch)``, ``dexvip (reward aff_touch, noise heavy)``."""
+    details = ([f"reward {variant_reward}"] if variant_reward else []) + \
+        ([] if noise in ("none", "") else [f"noise {noise}"])
+    return f"{method} ({', '.join(details)})" if details else method
 
 
 def is_run_dir(path: Path) -> bool:
@@ -135,36 +165,48 @@ def _read_poses(path: Path) -> dict | None:
         return {key: data[key] for key in data.files}
 
 
+def _select(cfg, key: str):
+    """``cfg``'s value at ``key``; None without a config, without the key (older runs) or for an unresolvable
+    interpolation."""
+    if cfg is None:
+        return None
+    try:
+        return OmegaConf.select(cfg, key)
+    except OmegaConfBaseException:
+        return None
+
+
 def load_run(path: Path) -> RunData:
     results = _read_json(path / "eval" / "results.json")
     hydra_cfg = path / ".hydra" / "config.yaml"
     cfg = OmegaConf.load(hydra_cfg) if hydra_cfg.is_file() else None
     if results is not None:
         info = results["run"]
-        method, noise, seed, priors = info["method"], info["noise"], int(info["seed"]), info.get("priors")
+        method, noise, seed = info["method"], info["noise"], int(info["seed"])
     elif cfg is not None:
+        info = {}
         method, noise, seed = cfg.method.name, cfg.noise.name, int(cfg.seed)
-        priors = None
     else:
         raise ReportError(f"{path}: neither eval/results.json nor .hydra/config.yaml says which method this run is")
-    if priors is None and cfg is not None:
-        try:
-            priors = OmegaConf.select(cfg, "priors.path")
-        except OmegaConfBaseException:  # an unresolvable interpolation: no priors from this run
-            priors = None
+    summary = _read_json(path / "summary.json") or {}
     metrics_path = path / "metrics.jsonl"
     return RunData(
         path=path, method=method, noise=noise, seed=seed,
+        reward=info.get("reward") or _select(cfg, "reward.name"),
+        method_reward=info.get("method_reward") or _select(cfg, "method.reward"),
         metrics=read_metrics(metrics_path) if metrics_path.is_file() else [],
         results=results, episodes=_read_episodes(path / "eval" / "episodes.csv"),
         robustness=_read_json(path / "eval" / "robustness.json"), poses=_read_poses(path / "eval" / "final_poses.npz"),
-        priors_path=priors,
+        priors_path=info.get("priors") or _select(cfg, "priors.path"),
+        code_version=summary.get("run", {}).get("code_version"),
     )
 
 
 def group_runs(runs: Sequence[RunData]) -> dict[str, list[RunData]]:
     groups: dict[str, list[RunData]] = {}
-    for run in sorted(runs, key=lambda r: (r.method, r.noise != "none", r.noise, r.seed)):
+    """Runs by group name, a method's own reward before its variants and noise-free before noisy; seeds in order."""
+    for run in sorted(runs, key=lambda r: (r.method, r.variant_reward is not None, r.variant_reward or "",
+                                           r.noise != "none", r.noise, r.seed)):
         groups.setdefault(run.group, []).append(run)
     return groups
 
@@ -277,14 +319,13 @@ def plot_training_curves(groups: dict[str, list[RunData]], path: Path) -> str | 
 
 
 def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None:
-    """The four metrics per method (mean ± std over seeds); noisy groups hatched beside the clean one."""
-    summaries = {name: (runs[0].method, runs[0].noise, group_summary(runs)) for name, runs in groups.items()
-                 if evaluated(runs)}
+    """The four metrics per method and variant (mean ± std over seeds); noisy groups hatched beside the clean one."""
+    summaries = {(runs[0].setting, runs[0].noise): group_summary(runs) for runs in groups.values() if evaluated(runs)}
     if not summaries:
         return None
     plt = _pyplot()
-    methods = list(dict.fromkeys(method for method, _, _ in summaries.values()))
-    noises = list(dict.fromkeys(noise for _, noise, _ in summaries.values()))
+    methods = list(dict.fromkeys(setting for setting, _ in summaries))
+    noises = list(dict.fromkeys(noise for _, noise in summaries))
     noises.sort(key=lambda n: (n != "none", n))
     width = 0.8 / len(noises)
     colours = {m: plt.get_cmap("tab10")(i % 10) for i, m in enumerate(methods)}
@@ -292,10 +333,10 @@ def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None
     for axis, metric in zip(axes, METRICS):
         for j, noise in enumerate(noises):
             for i, method in enumerate(methods):
-                entry = summaries.get(group_name(method, noise))
+                entry = summaries.get((method, noise))
                 if entry is None:
                     continue
-                stats = entry[2]["metrics"][metric]
+                stats = entry["metrics"][metric]
                 if stats["runs"] == 0:
                     continue
                 x = i + (j - (len(noises) - 1) / 2) * width
@@ -434,8 +475,11 @@ def plot_robustness(groups: dict[str, list[RunData]], path: Path) -> str | None:
 
 
 # ----- tables ---------------------------------------------------------------------------------------------
-def summary_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
-    header = "| method | seeds | episodes | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " | lift | reward |"
+def summary_table(groups: dict[str, list[RunData]], last_line: str) -> list[str]:
+    """Mean ± std over seeds per evaluated group, then ``last_line`` right under the rows: the table's last line
+    (GitHub shows it as a last row), which scripts read as the report's headline."""
+    header = ("| method | seeds | episodes | " + " | ".join(METRIC_TITLES[m] for m in METRICS)
+              + " | lift | episode reward |")
     lines = [header, "|" + "---|" * (5 + len(METRICS))]
     for name, runs in groups.items():
         summary = group_summary(runs)
@@ -445,9 +489,14 @@ def summary_table(groups: dict[str, list[RunData]], confidence: float, resamples
         cells = [_mean_std_text([r.results["overall"][m] for r in evaluated(runs)]) for m in METRICS]
         lines.append(f"| {name} | {summary['seeds']} | {summary['episodes']} | " + " | ".join(cells)
                      + f" | {_fmt(stats['lift_rate']['mean'])} | {_fmt(stats['episode_reward']['mean'], 2)} |")
-    lines += ["", f"Bootstrap {confidence:.0%} intervals of the mean over all episodes of a method (seeds pooled; "
-              f"{resamples} resamples):", "",
-              "| method | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |", "|" + "---|" * (1 + len(METRICS))]
+    return lines + [last_line]
+
+
+def interval_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
+    """Bootstrap intervals of the mean over all episodes of each evaluated group (seeds pooled)."""
+    lines = [f"Bootstrap {confidence:.0%} intervals of the mean over all episodes of a method (seeds pooled; "
+             f"{resamples} resamples):", "",
+             "| method | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |", "|" + "---|" * (1 + len(METRICS))]
     for name, runs in groups.items():
         if not evaluated(runs):
             continue
@@ -472,6 +521,14 @@ def per_object_table(name: str, runs: Sequence[RunData]) -> list[str]:
     return lines
 
 
+def compare_groups(first: Sequence[RunData], second: Sequence[RunData], metric: str, confidence: float,
+                   resamples: int, seed: int) -> dict:
+    """``paired_difference`` of ``first`` − ``second`` on ``metric`` over their paired episodes, with the number of
+    seed pairs behind it."""
+    a_values, b_values, seeds = paired_values(first, second, metric)
+    return {"metric": metric, "seeds": seeds, **paired_difference(a_values, b_values, confidence, resamples, seed)}
+
+
 def comparison_rows(groups: dict[str, list[RunData]], reference: str, confidence: float, resamples: int,
                     seed: int) -> list[dict]:
     """Paired comparisons of ``reference`` with every other group evaluated under the same noise."""
@@ -479,15 +536,27 @@ def comparison_rows(groups: dict[str, list[RunData]], reference: str, confidence
     if not evaluated(ref_runs):
         return []
     noise = ref_runs[0].noise
-    rows = []
-    for name, runs in groups.items():
-        if name == reference or not evaluated(runs) or runs[0].noise != noise:
-            continue
-        for metric in METRICS:
-            first, second, seeds = paired_values(ref_runs, runs, metric)
-            result = paired_difference(first, second, confidence, resamples, seed)
-            rows.append({"reference": reference, "other": name, "metric": metric, "seeds": seeds, **result})
-    return rows
+    return [{"reference": reference, "other": name, **compare_groups(ref_runs, runs, metric, confidence, resamples, seed)}
+            for name, runs in groups.items() if name != reference and evaluated(runs) and runs[0].noise == noise
+            for metric in METRICS]
+
+
+def find_row(rows: Sequence[dict], other: str, metric: str) -> dict | None:
+    """The comparison with ``other`` on ``metric`` among ``comparison_rows``' rows, if made."""
+    return next((row for row in rows if row["other"] == other and row["metric"] == metric), None)
+
+
+def _probability(row: dict | None) -> str:
+    """A row's probability of improvement with two decimals; ``n/a`` without a row or without pairs."""
+    value = math.nan if row is None else row["probability_of_improvement"]
+    return f"{value:.2f}" if math.isfinite(value) else "n/a"
+
+
+def headline(rows: Sequence[dict], reference: str, other: str = BASELINE) -> str:
+    """``<reference>_vs_<other> posture=<p> success=<p>``: the probabilities of improvement of the paired
+    comparison on Posture and Success, ``n/a`` where there is none (a group missing or not evaluated)."""
+    return (f"{reference}_vs_{other} posture={_probability(find_row(rows, other, 'posture'))} "
+            f"success={_probability(find_row(rows, other, 'success'))}")
 
 
 def comparison_table(rows: Sequence[dict], confidence: float) -> list[str]:
@@ -509,26 +578,193 @@ def robustness_table(name: str, grid) -> list[str]:
     return lines
 
 
-# ----- the report -----------------------------------------------------------------------------------------
-def build_report(rcfg: ReportConfig) -> Path:
-    """Read the runs of ``rcfg.dirs``, write every figure and ``index.md`` to the output dir, return it."""
-    dirs = [rcfg.dirs] if isinstance(rcfg.dirs, (str, os.PathLike)) else list(rcfg.dirs)
-    if not dirs:
-        raise ReportError("dirs is empty: give dirs=[<sweep or run dir>,...]")
-    runs = [load_run(path) for path in find_runs(dirs)]
-    groups = group_runs(runs)
-    out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0]) / "report"
-    out.mkdir(parents=True, exist_ok=True)
-    reference = rcfg.reference or ("dexvip" if "dexvip" in groups else next(iter(groups)))
-    if reference not in groups:
-        raise ReportError(f"reference '{reference}' is none of the methods found: {', '.join(groups)}")
-    priors = _load_priors(rcfg.priors_file or next((r.priors_path for r in runs if r.priors_path), None))
-    conf, resamples, seed = float(rcfg.confidence), int(rcfg.resamples), int(rcfg.seed)
+# ----- the paper's questions ------------------------------------------------------------------------------
+def _unavailable(groups: dict[str, list[RunData]], *names: str) -> str | None:
+    """``n/a (no graff runs)`` or ``n/a (graff not evaluated)`` for the first of ``names`` that has no evaluated
+    runs; None if all have."""
+    for name in names:
+        if name not in groups:
+            return f"n/a (no {name} runs)"
+        if not evaluated(groups[name]):
+            return f"n/a ({name} not evaluated)"
+    return None
 
-    lines = ["# dexvip report", "",
-             f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}; groups (method, noise) and their runs:", ""]
-    lines += [f"- **{name}**: {len(g)} run{'' if len(g) == 1 else 's'} (seeds {', '.join(str(r.seed) for r in g)}), "
-              f"{len(evaluated(g))} evaluated" for name, g in groups.items()]
+
+def _no_comparison(groups: dict[str, list[RunData]], reference: str, other: str) -> str:
+    """Why ``comparison_rows`` holds no comparison of ``reference`` with ``other``."""
+    return _unavailable(groups, reference, other) or f"n/a ({other} not evaluated under the noise of {reference})"
+
+
+def _seed_mean_text(runs: Sequence[RunData], metric: str) -> str:
+    """Mean ± std over the evaluated seeds of ``metric`` (%), with the seeds."""
+    with_eval = evaluated(runs)
+    return f"{_mean_std_text([r.results['overall'][metric] for r in with_eval])} ({_seeds(len(with_eval))})"
+
+
+def _frames(frames: int) -> str:
+    return f"{frames / 1e6:g}M" if frames >= 1_000_000 else f"{frames / 1e3:g}k"
+
+
+def posture_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str) -> str:
+    """P(improvement) and mean paired Posture difference (with its interval) of ``reference`` over graff and
+    noprior: does the hand-pose prior make the grasps more human-like?"""
+    parts = []
+    for other in (BASELINE, "noprior"):
+        row = find_row(rows, other, "posture")
+        parts.append(f"{reference} vs {other}: " + (_no_comparison(groups, reference, other) if row is None else
+                                        f"P(improvement) {_probability(row)}, mean paired difference "
+                                        f"{_fmt(row['difference'])} [{_fmt(row['ci_low'])}, {_fmt(row['ci_high'])}] "
+                                        f"({row['pairs']} pairs, {_seeds(row['seeds'])})"))
+    return "**Posture**: " + "; ".join(parts)
+
+
+def success_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str) -> str:
+    """Mean success (± std over seeds) of ``reference`` and graff, and the paired P(improvement)."""
+    row = find_row(rows, BASELINE, "success")
+    if row is None:
+        return f"**Success** of {reference} vs {BASELINE}: {_no_comparison(groups, reference, BASELINE)}"
+    return (f"**Success** (mean ± std over seeds): {reference} {_seed_mean_text(groups[reference], 'success')} vs "
+            f"{BASELINE} {_seed_mean_text(groups[BASELINE], 'success')}; paired P(improvement) {_probability(row)} "
+            f"({row['pairs']} pairs, {_seeds(row['seeds'])})")
+
+
+def window_means(metrics: Sequence[dict], window: int) -> dict[int, float]:
+    """Mean training success (%) of the records of each window of frames, by the window's end: a record at ``f``
+    frames falls in the window (end − window, end]. Records without a success rate are left out."""
+    values: dict[int, list[float]] = {}
+    for record in metrics:
+        if record.get("success_rate") is not None:
+            end = -(-int(record["frames"]) // window) * window
+            values.setdefault(end, []).append(100.0 * record["success_rate"])
+    return {end: float(np.mean(v)) for end, v in values.items()}
+
+
+def learning_curve(runs: Sequence[RunData], window: int) -> list[tuple[int, float]]:
+    """(window end in frames, mean over seeds of the window's training success in %) for the windows every run
+    with metrics reached, in order; empty without metrics."""
+    per_seed = [window_means(r.metrics, window) for r in runs if r.metrics]
+    if not per_seed:
+        return []
+    ends = sorted(set.intersection(*(set(means) for means in per_seed)))
+    return [(end, float(np.mean([means[end] for means in per_seed]))) for end in ends]
+
+
+def frames_to_reach(curve: Sequence[tuple[int, float]], level: float) -> int | None:
+    """The end of the first window of ``curve`` at or above ``level``; None if none is."""
+    return next((end for end, value in curve if value >= level), None)
+
+
+def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int = LEARNING_WINDOW) -> str:
+    """Frames ``reference`` and graff take to reach graff's final training success (its last window), and their
+    ratio: the paper has DexVIP learn 20% faster than GRAFF (a ratio of 0.8)."""
+    title = f"**Speed of learning** (training success, mean over seeds per {_frames(window)}-frame window)"
+    curves = {}
+    for name in (reference, BASELINE):
+        if name not in groups:
+            return f"{title}: n/a (no {name} runs)"
+        curves[name] = learning_curve(groups[name], window)
+        if not curves[name]:
+            return f"{title}: n/a (no {name} run has metrics.jsonl)"
+    level_end, level = curves[BASELINE][-1]
+    reached = {name: frames_to_reach(curve, level) for name, curve in curves.items()}
+    seeds = {name: _seeds(sum(1 for r in groups[name] if r.metrics)) for name in curves}
+    text = f"{title}: {BASELINE}'s final {level:.1f}% (its window ending at {_frames(level_end)}) is reached by " + \
+        ", ".join(f"{name} ({seeds[name]}) at {_frames(reached[name])} frames" if reached[name] is not None
+                  else f"{name} ({seeds[name]}): not reached (by {_frames(curves[name][-1][0])})" for name in curves)
+    if reached[reference] is None:
+        return f"{text}; ratio n/a"
+    return (f"{text}; ratio {reached[reference] / reached[BASELINE]:.2f} ({reference}'s frames / {BASELINE}'s, "
+            f"below 1: faster; the paper: 0.8)")
+
+
+def functionality_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
+    """Mean Functionality (± std over seeds) of the affordance methods and the controls, and the paired
+    P(improvement) of each affordance method over each control: does rewarding the affordance region make
+    functional grasps?"""
+    lines = ["| Functionality | mean ± std over seeds | " + " | ".join(f"P(improvement) over {c}" for c in CONTROLS)
+             + " |", "|" + "---|" * (2 + len(CONTROLS))]
+    for name in AFFORDANCE_METHODS + CONTROLS:
+        cells = [_unavailable(groups, name) or _seed_mean_text(groups[name], "functionality")]
+        for control in CONTROLS:
+            if name not in AFFORDANCE_METHODS:
+                cells.append("")
+            elif (missing := _unavailable(groups, name, control)) is not None:
+                cells.append(missing)
+            else:
+                row = compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
+                cells.append(f"{_probability(row)} ({row['pairs']} pairs, {_seeds(row['seeds'])})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str, confidence: float,
+              resamples: int, seed: int) -> list[str]:
+    """The paper's claims answered from these runs: Posture, Success, speed of learning, Functionality."""
+    return [f"Paired comparisons over episodes of the same seed rank, object and yaw (Functionality and Posture: the "
+            f"episodes both grasped); P(improvement): the share of pairs the first does better on (ties half); "
+            f"bootstrap {confidence:.0%} intervals.", "",
+            f"- {posture_answer(groups, rows, reference)}",
+            f"- {success_answer(groups, rows, reference)}",
+            f"- {speed_answer(groups, reference)}",
+            "- **Functionality** of the affordance methods and the controls:", ""] + \
+        functionality_table(groups, confidence, resamples, seed)
+
+
+# ----- the oracle and the provenance ----------------------------------------------------------------------
+def load_oracle(path: str | os.PathLike) -> dict:
+    """An oracle evaluation's ``results.json`` (``write_evaluation``'s format)."""
+    file = Path(path)
+    if not file.is_file():
+        raise ReportError(f"oracle_results: no such file {file}")
+    oracle = _read_json(file)
+    if not isinstance(oracle, dict) or not {"overall", "per_object"} <= oracle.keys():
+        raise ReportError(f"oracle_results: {file} is not an evaluation's results.json (no overall and per_object)")
+    return oracle
+
+
+def oracle_table(oracle: dict, objects: Sequence[str]) -> list[str]:
+    """The oracle's metrics per object, those of ``objects`` it evaluated first, then its overall row."""
+    per_object = oracle["per_object"]
+    order = [name for name in objects if name in per_object]
+    order += [name for name in per_object if name not in order]
+    lines = ["| object | episodes | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |",
+             "|" + "---|" * (2 + len(METRICS))]
+    for name, stats in [(name, per_object[name]) for name in order] + [("overall", oracle["overall"])]:
+        lines.append(f"| {name} | {stats['episodes']} | " + " | ".join(_fmt(stats.get(m)) for m in METRICS) + " |")
+    return lines
+
+
+def oracle_section(path: str, oracle: dict, runs: Sequence[RunData]) -> list[str]:
+    objects = list(dict.fromkeys(obj for r in evaluated(runs) for obj in r.results["per_object"]))
+    shared = sum(name in oracle["per_object"] for name in objects)
+    first = (f"first the objects of this report's runs ({shared} of their {len(objects)})" if shared
+             else "none of them an object of this report's runs")
+    return [f"`{path}`: the scripted oracle evaluated as a policy (`python -m dexvip.evaluation.oracle`). It grasps at "
+            f"the affordance region by construction: its Functionality and Posture (over its successful grasps) are "
+            f"what this project's thresholds give such grasps. Per object, {first}:", ""] + oracle_table(oracle, objects)
+
+
+def command_line(rcfg: ReportConfig, dirs: Sequence, out: Path) -> str:
+    """The command that writes this report again: its dirs and out_dir, and the options that differ from
+    ``conf/report.yaml``'s."""
+    defaults = OmegaConf.load(paths.conf_dir() / "report.yaml")
+    overrides = [f"dirs=[{','.join(str(d) for d in dirs)}]", f"out_dir={out}"]
+    overrides += [f"{key}={value}" for key in ("reference", "priors_file", "oracle_results", "confidence", "resamples",
+                                               "seed", "tsne_perplexity") if (value := getattr(rcfg, key)) != defaults[key]]
+    return "python -m dexvip.report " + " ".join(shlex.quote(o) for o in overrides)
+
+
+def code_versions(runs: Sequence[RunData]) -> list[str]:
+    """One line per distinct code version of the runs (``unknown``: no ``summary.json`` or an older one), with its
+    number of runs, the most frequent first."""
+    counts = Counter(r.code_version or "unknown" for r in runs)
+    return [f"- `{version}`: {n} run{'' if n == 1 else 's'}" for version, n in counts.most_common()]
+
+
+# ----- the report -----------------------------------------------------------------------------------------
+def figure_sections(groups: dict[str, list[RunData]], reference: str, priors, out: Path, perplexity: float,
+                    seed: int) -> list[str]:
+    """Draw the figures into ``out``; their sections, or why one is not drawn."""
     figures = [
         ("Training curves", plot_training_curves(groups, out / "training_curves.png"),
          "training success rate vs frames; mean over seeds, ±1 std shaded (seeds in the legend)",
@@ -537,19 +773,51 @@ def build_report(rcfg: ReportConfig) -> Path:
          "mean ± std over seeds (n per bar); hatched: noisy sensing and actuation",
          "no run has eval/results.json"),
     ]
-    tsne_file, tsne_caption = plot_tsne(groups, reference, priors, out / "tsne.png", float(rcfg.tsne_perplexity), seed)
+    tsne_file, tsne_caption = plot_tsne(groups, reference, priors, out / "tsne.png", perplexity, seed)
     figures.append(("TSNE of hand poses (Supp. C)", tsne_file, tsne_caption, tsne_caption))
     figures.append(("Robustness to object mass and scale (Supp. E.2)", plot_robustness(groups, out / "robustness.png"),
                     "success per (mass, scale) cell, mean over seeds", "no run has eval/robustness.json"))
+    lines = []
     for title, file, caption, missing in figures:
         lines += ["", f"## {title}", ""]
         lines += [f"![{title}]({file})", "", caption] if file else [f"Not drawn: {missing}."]
-    lines += ["", "## Results", ""] + summary_table(groups, conf, resamples, seed)
+    return lines
+
+
+def build_report(rcfg: ReportConfig) -> Path:
+    """Read the runs of ``rcfg.dirs``, write every figure, ``README.md`` and ``summary.csv`` to the output dir,
+    return it."""
+    dirs = [rcfg.dirs] if isinstance(rcfg.dirs, (str, os.PathLike)) else list(rcfg.dirs)
+    if not dirs:
+        raise ReportError("dirs is empty: give dirs=[<sweep or run dir>,...]")
+    runs = [load_run(path) for path in find_runs(dirs)]
+    groups = group_runs(runs)
+    reference = rcfg.reference or ("dexvip" if "dexvip" in groups else next(iter(groups)))
+    if reference not in groups:
+        raise ReportError(f"reference '{reference}' is none of the methods found: {', '.join(groups)}")
+    oracle = load_oracle(rcfg.oracle_results) if rcfg.oracle_results else None
+    out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0]) / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    priors = _load_priors(rcfg.priors_file or next((r.priors_path for r in runs if r.priors_path), None))
+    conf, resamples, seed = float(rcfg.confidence), int(rcfg.resamples), int(rcfg.seed)
+    comparisons = comparison_rows(groups, reference, conf, resamples, seed)
+
+    lines = ["# dexvip report", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}; reference method "
+             f"{reference}.", "", "## Summary", "",
+             f"Mean ± std over the evaluated seeds of each group (episode reward: the mean return of an evaluation "
+             f"episode). Last line: the probability that {reference} does better than {BASELINE} on a paired episode "
+             f"(ties half), on Posture and Success (Paired comparisons below).", ""]
+    lines += summary_table(groups, headline(comparisons, reference))
+    lines += ["", "## Questions", ""] + questions(groups, comparisons, reference, conf, resamples, seed)
+    lines += ["", "## Runs", "", "Groups (method, variant reward, noise) and their runs:", ""]
+    lines += [f"- **{name}**: {len(g)} run{'' if len(g) == 1 else 's'} (seeds {', '.join(str(r.seed) for r in g)}), "
+              f"{len(evaluated(g))} evaluated" for name, g in groups.items()]
+    lines += figure_sections(groups, reference, priors, out, float(rcfg.tsne_perplexity), seed)
+    lines += ["", "## Results", ""] + interval_table(groups, conf, resamples, seed)
     lines += ["", "## Per object", ""]
     for name, group in groups.items():
         if evaluated(group):
             lines += per_object_table(name, group) + [""]
-    comparisons = comparison_rows(groups, reference, conf, resamples, seed)
     lines += ["## Paired comparisons", ""]
     if comparisons:
         lines += [f"Differences {reference} − other over paired episodes (same seed rank, object and yaw; "
@@ -560,10 +828,16 @@ def build_report(rcfg: ReportConfig) -> Path:
         lines.append(f"No other method evaluated under the noise of '{reference}'.")
     grids = {name: grid for name, g in groups.items() if (grid := robustness_grid(g)) is not None}
     if grids:
-        lines += ["", "## Robustness", ""]
+        lines += ["", "## Robustness"]
         for name, grid in grids.items():
-            lines += robustness_table(name, grid) + [""]
-    (out / "index.md").write_text("\n".join(lines) + "\n")
+            lines += [""] + robustness_table(name, grid)
+    if oracle is not None:
+        lines += ["", "## The scripted oracle (reference for Functionality and Posture)", ""]
+        lines += oracle_section(rcfg.oracle_results, oracle, runs)
+    lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, dirs, out), "```", "",
+              "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
+              "from the commit):", ""] + code_versions(runs)
+    (out / "README.md").write_text("\n".join(lines) + "\n")
     _write_summary_csv(out / "summary.csv", groups)
     return out
 
@@ -574,7 +848,8 @@ def _write_summary_csv(path: Path, groups: dict[str, list[RunData]]) -> None:
         summary = group_summary(runs)
         if not summary["seeds"]:
             continue
-        row = {"method": runs[0].method, "noise": runs[0].noise, "seeds": summary["seeds"], "episodes": summary["episodes"]}
+        row = {"method": runs[0].method, "reward": runs[0].reward or "", "noise": runs[0].noise,
+               "seeds": summary["seeds"], "episodes": summary["episodes"]}
         for key, stats in summary["metrics"].items():
             row[f"{key}_mean"] = "" if not math.isfinite(stats["mean"]) else round(stats["mean"], 4)
             row[f"{key}_std"] = "" if not math.isfinite(stats["std"]) else round(stats["std"], 4)
@@ -593,7 +868,7 @@ def run(rcfg) -> Path:
     except UserError as error:
         raise SystemExit(f"report: {error}") from None
     figures = sorted(p.name for p in out.glob("*.png"))
-    print(f"report: {out / 'index.md'} ({len(figures)} figures: {', '.join(figures)})")
+    print(f"report: {out / 'README.md'} ({len(figures)} figures: {', '.join(figures)})")
     return out
 
 

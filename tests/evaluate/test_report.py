@@ -17,7 +17,17 @@ from dexvip.evaluation.protocol import EpisodeSpec
 from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
 from dexvip.evaluation.writers import write_evaluation, write_robustness
 from dexvip.metrics import EpisodeResult, Protocol, summarize
-from dexvip.report import register_config, run
+from dexvip.report import (
+    build_report,
+    frames_to_reach,
+    group_name,
+    group_runs,
+    learning_curve,
+    load_run,
+    register_config,
+    run,
+    speed_answer,
+)
 
 PROTOCOL = Protocol(200, 50, 1.0, 50, 0.03, 45.0)
 OBJECTS = ("mug_standin", "cup_standin")  # the smoke run's object first
@@ -31,21 +41,29 @@ def report_config(*overrides: str):
         return compose("report", overrides=list(overrides))
 
 
-def episode(name: str, success: bool, stable: bool, posture: float, rng) -> EpisodeResult:
+def episode(name: str, success: bool, stable: bool, posture: float | None, rng) -> EpisodeResult:
     return EpisodeResult(
         object_name=name, success=success, stable=stable, functional=True if success else None,
-        posture=posture if success else None, hand_affordance_distance=0.02, posture_error_deg=45 - posture * 0.45,
+        posture=posture, hand_affordance_distance=0.02,
+        posture_error_deg=None if posture is None else 45 - posture * 0.45,
         lifted=success, reward=float(rng.normal()), diverged=False, grasped_steps=120 if success else 0,
     )
 
 
-def write_run(root, method: str, noise: str, seed: int, success_rate: float, posture: float):
-    """A run dir as training and ``python -m dexvip.evaluate`` leave it, with made-up numbers."""
+def write_run(root, method: str, noise: str, seed: int, success_rate: float, posture: float,
+              reward: str | None = None, method_reward: str | None = None, graded_failures: bool = False,
+              code_version: str | None = None):
+    """A run dir as training and ``python -m dexvip.evaluate`` leave it, with made-up numbers. Without ``reward``
+    and ``method_reward`` as older runs, which do not record them; ``graded_failures``: a Posture on failed
+    episodes too (the evaluation gives none), so that a method that never grasps still pairs on Posture."""
     rng = np.random.default_rng(seed)
-    run_dir = root / f"{method}-{noise}-{seed}"
+    run_dir = root / f"{method}-{reward}-{noise}-{seed}"
     (run_dir / ".hydra").mkdir(parents=True)
-    (run_dir / ".hydra" / "config.yaml").write_text(
-        OmegaConf.to_yaml({"method": {"name": method}, "noise": {"name": noise}, "seed": seed}))
+    method_cfg = {"name": method, **({"reward": method_reward} if method_reward else {})}
+    (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(
+        {"method": method_cfg, "noise": {"name": noise}, "seed": seed, **({"reward": {"name": reward}} if reward else {})}))
+    if code_version:
+        (run_dir / "summary.json").write_text(json.dumps({"run": {"method": method, "code_version": code_version}}))
     with (run_dir / "metrics.jsonl").open("w") as handle:
         for k in range(1, 6):
             handle.write(json.dumps({"frames": 1000 * k + seed, "success_rate": success_rate * k / 5}) + "\n")
@@ -55,8 +73,10 @@ def write_run(root, method: str, noise: str, seed: int, success_rate: float, pos
             success = k < round(success_rate * EPISODES)
             spec = EpisodeSpec(index, name, k, math.pi * k / (EPISODES - 1))
             joints = rng.normal(scale=0.1, size=30) + index
-            records.append(EpisodeRecord(spec, episode(name, success, success and k % 2 == 0, posture, rng), joints))
-    info = {"method": method, "noise": noise, "seed": seed, "priors": None}
+            graded = posture if success or graded_failures else None
+            records.append(EpisodeRecord(spec, episode(name, success, success and k % 2 == 0, graded, rng), joints))
+    info = {"method": method, "noise": noise, "seed": seed, "priors": None,
+            **({"reward": reward, "method_reward": method_reward} if reward else {})}
     write_evaluation(run_dir / "eval", Evaluation(records, 10.0, 4, 1, PROTOCOL), info)
     cells = [{"mass": m, "scale": s, "overall": summarize([r.result for r in records]), "per_object": {}}
              for m in (0.5, 1.0, 1.5) for s in (0.8, 1.2)]
@@ -102,7 +122,7 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     for name in FIGURES:
         with Image.open(out / name) as image:
             assert image.width > 300 and image.height > 200, name
-    index = (out / "index.md").read_text()
+    index = (out / "README.md").read_text()
     for name in FIGURES:
         assert f"({name})" in index
     assert "| dexvip | 2 | 24 |" in index and "| dexvip (noise heavy) | 2 | 24 |" in index
@@ -120,8 +140,8 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     if priors:
         assert "4 objects' consensus human poses" in index
     summary = (out / "summary.csv").read_text().splitlines()
-    assert summary[0].startswith("method,noise,seeds,episodes,success_mean,success_std")
-    assert any(line.startswith("dexvip,none,2,24,100.0,0.0") for line in summary)
+    assert summary[0].startswith("method,reward,noise,seeds,episodes,success_mean,success_std")
+    assert any(line.startswith("dexvip,,none,2,24,100.0,0.0") for line in summary)  # older runs: no reward
 
 
 def test_report_of_an_empty_sweep_exits_with_one_line(tmp_path):
@@ -129,3 +149,154 @@ def test_report_of_an_empty_sweep_exits_with_one_line(tmp_path):
         run(report_config(f"dirs=[{tmp_path}]"))
     text = str(exit_info.value.code)
     assert text.startswith("report: no run found in") and "\n" not in text
+
+
+def first_table(text: str) -> list[str]:
+    """The lines of the first markdown table of ``text``: from its first line starting with ``|`` to the next blank."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].strip()), len(lines))
+    return lines[start:end]
+
+
+def build(tmp_path, root, *overrides: str) -> str:
+    out = tmp_path / "report"
+    build_report(OmegaConf.to_object(report_config(f"dirs=[{root}]", f"out_dir={out}", *overrides)))
+    return (out / "README.md").read_text()
+
+
+@pytest.fixture
+def compared(tmp_path):
+    """dexvip (its own reward), its variant reward=aff_touch (also under heavy noise) and graff, 2 seeds each but
+    the noisy variant; graff never grasps, yet has a Posture of 60 on every episode, below dexvip's 70."""
+    root = tmp_path / "sweep"
+    for seed in (0, 1):
+        write_run(root, "dexvip", "none", seed, 1.0, 70.0, reward="full", method_reward="full", code_version="abc1234")
+        write_run(root, "dexvip", "none", seed, 0.5, 50.0, reward="aff_touch", method_reward="full")
+        write_run(root, "graff", "none", seed, 0.0, 60.0, reward="aff", method_reward="aff", graded_failures=True,
+                  code_version="abc1234")
+    write_run(root, "dexvip", "heavy", 0, 0.5, 50.0, reward="aff_touch", method_reward="full")
+    return root
+
+
+def test_a_variant_is_its_own_group(compared, tmp_path):
+    assert group_name("dexvip", "heavy", "aff_touch") == "dexvip (reward aff_touch, noise heavy)"
+    assert group_name("dexvip", "heavy") == "dexvip (noise heavy)"
+    groups = group_runs([load_run(path) for path in sorted(compared.iterdir())])
+    assert list(groups) == ["dexvip", "dexvip (reward aff_touch)", "dexvip (reward aff_touch, noise heavy)", "graff"]
+    assert [r.seed for r in groups["dexvip (reward aff_touch)"]] == [0, 1]
+    report = build(tmp_path, compared)
+    assert "| dexvip | 2 | 24 | 100.0 ± 0.0 |" in report
+    assert "| dexvip (reward aff_touch) | 2 | 24 | 50.0 ± 0.0 |" in report
+    assert "| dexvip (reward aff_touch, noise heavy) | 1 | 12 |" in report
+    # The variant is compared with dexvip as a method of its own: dexvip grasps the 12 pairs the variant does not.
+    assert "| dexvip (reward aff_touch) | Success | 50.0 [" in report
+    summary = (tmp_path / "report" / "summary.csv").read_text().splitlines()
+    assert any(line.startswith("dexvip,full,none,2,24,100.0,0.0") for line in summary)
+    assert any(line.startswith("dexvip,aff_touch,none,2,24,50.0,0.0") for line in summary)
+    assert any(line.startswith("dexvip,aff_touch,heavy,1,12,50.0,0.0") for line in summary)
+
+
+def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(compared, tmp_path):
+    report = build(tmp_path, compared)
+    table = first_table(report)
+    assert table[0].startswith("| method | seeds | episodes | Success |")
+    assert table[-1] == "dexvip_vs_graff posture=1.00 success=1.00"
+    assert report.index("## Summary") < report.index("## Questions") < report.index("![")
+    questions = report[report.index("## Questions"):report.index("## Runs")]
+    assert ("**Posture**: dexvip vs graff: P(improvement) 1.00, mean paired difference 10.0 [10.0, 10.0] "
+            "(24 pairs, 2 seeds); dexvip vs noprior: n/a (no noprior runs)") in questions
+    assert ("dexvip 100.0 ± 0.0 (2 seeds) vs graff 0.0 ± 0.0 (2 seeds); paired P(improvement) 1.00 "
+            "(24 pairs, 2 seeds)") in questions
+    # write_run's training (5000 frames) is one window, and graff's success 0: both reach it there.
+    assert ("graff's final 0.0% (its window ending at 100k) is reached by dexvip (2 seeds) at 100k frames, "
+            "graff (2 seeds) at 100k frames; ratio 1.00") in questions
+    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | n/a (no com runs) | n/a (no noprior runs) |" in questions
+    assert "| com | n/a (no com runs) |  |  |" in questions
+    reproduce = report[report.index("## Reproduce"):]
+    assert f"python -m dexvip.report 'dirs=[{compared}]' out_dir={tmp_path / 'report'}" in reproduce
+    assert "- `abc1234`: 4 runs" in reproduce and "- `unknown`: 3 runs" in reproduce
+
+
+def test_without_graff_the_headline_is_not_available(tmp_path):
+    root = tmp_path / "sweep"
+    write_run(root, "dexvip", "none", 0, 1.0, 70.0, reward="full", method_reward="full")
+    report = build(tmp_path, root)
+    assert first_table(report)[-1] == "dexvip_vs_graff posture=n/a success=n/a"
+    assert "**Success** of dexvip vs graff: n/a (no graff runs)" in report
+    assert "n/a (no graff runs)" in report[report.index("**Speed of learning**"):]
+
+
+def write_training(root, method: str, seed: int, window_success: list[float]):
+    """A training-only run: two records per 100k-frame window, ±5 points around ``window_success`` (%)."""
+    run_dir = root / f"{method}-{seed}"
+    (run_dir / ".hydra").mkdir(parents=True)
+    (run_dir / ".hydra" / "config.yaml").write_text(
+        OmegaConf.to_yaml({"method": {"name": method}, "noise": {"name": "none"}, "seed": seed}))
+    with (run_dir / "metrics.jsonl").open("w") as handle:
+        for k, value in enumerate(window_success, start=1):
+            for frames, offset in ((k * 100_000 - 50_000, -5.0), (k * 100_000, 5.0)):
+                handle.write(json.dumps({"frames": frames, "success_rate": (value + offset) / 100}) + "\n")
+    return run_dir
+
+
+def training_groups(root, dexvip: list[float]):
+    """graff's two seeds average 10, 20, ..., 50% over the five windows: its final 50% first at 500k frames."""
+    write_training(root, "graff", 0, [5, 15, 25, 35, 45])
+    write_training(root, "graff", 1, [15, 25, 35, 45, 55])
+    write_training(root, "dexvip", 0, dexvip)
+    return group_runs([load_run(path) for path in sorted(root.iterdir())])
+
+
+def test_frames_to_reach_graffs_final_training_success(tmp_path):
+    groups = training_groups(tmp_path, [20, 40, 60, 60, 60])
+    graff = learning_curve(groups["graff"], 100_000)
+    assert [end for end, _ in graff] == [100_000, 200_000, 300_000, 400_000, 500_000]
+    assert [round(value, 6) for _, value in graff] == [10.0, 20.0, 30.0, 40.0, 50.0]
+    assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), graff[-1][1]) == 300_000
+    assert frames_to_reach(graff, graff[-1][1]) == 500_000
+    answer = speed_answer(groups, "dexvip")
+    assert ("graff's final 50.0% (its window ending at 500k) is reached by dexvip (1 seed) at 300k frames, "
+            "graff (2 seeds) at 500k frames") in answer
+    assert "ratio 0.60" in answer
+
+
+def test_a_reference_below_graffs_final_success_does_not_reach_it(tmp_path):
+    groups = training_groups(tmp_path, [20, 30, 40, 45, 45])
+    assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), 50.0) is None
+    answer = speed_answer(groups, "dexvip")
+    assert "dexvip (1 seed): not reached (by 500k), graff (2 seeds) at 500k frames; ratio n/a" in answer
+
+
+ORACLE = {  # the format of results/oracle/metrics/results.json (write_evaluation), two of its objects and one more
+    "run": {"policy": "oracle"}, "episodes": 30,
+    "overall": {"success": 38.9, "stability": 31.9, "functionality": 81.0, "posture": 66.4, "episodes": 30},
+    "per_object": {
+        "apple": {"success": 70.0, "stability": 50.0, "functionality": 100.0, "posture": 69.2, "episodes": 10},
+        "mug": {"success": 0.0, "stability": 0.0, "functionality": None, "posture": None, "episodes": 10},
+        "cup_standin": {"success": 80.0, "stability": 40.0, "functionality": 12.5, "posture": 67.4, "episodes": 10},
+    },
+}
+
+
+def test_the_oracle_section_lists_the_runs_objects_first(tmp_path):
+    root = tmp_path / "sweep"
+    write_run(root, "dexvip", "none", 0, 1.0, 70.0)
+    oracle = tmp_path / "oracle.json"
+    oracle.write_text(json.dumps(ORACLE))
+    report = build(tmp_path, root, f"oracle_results={oracle}")
+    section = report[report.index("## The scripted oracle (reference for Functionality and Posture)"):]
+    assert "first the objects of this report's runs (1 of their 2)" in section
+    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| object")]
+    assert rows == ["| cup_standin | 10 | 80.0 | 40.0 | 12.5 | 67.4 |", "| apple | 10 | 70.0 | 50.0 | 100.0 | 69.2 |",
+                    "| mug | 10 | 0.0 | 0.0 | – | – |", "| overall | 30 | 38.9 | 31.9 | 81.0 | 66.4 |"]
+    assert f"oracle_results={oracle}" in report[report.index("## Reproduce"):]
+
+
+def test_a_missing_oracle_file_is_a_one_line_error(tmp_path):
+    root = tmp_path / "sweep"
+    write_run(root, "dexvip", "none", 0, 1.0, 70.0)
+    with pytest.raises(SystemExit) as exit_info:
+        run(report_config(f"dirs=[{root}]", f"oracle_results={tmp_path / 'absent.json'}"))
+    assert str(exit_info.value.code) == f"report: oracle_results: no such file {tmp_path / 'absent.json'}"
+    assert not (root / "report").exists()
