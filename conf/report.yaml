@@ -12,7 +12,8 @@ reference: null
 # Priors file for the TSNE's human and target poses (null: the runs' priors.path).
 priors_file: null
 # The scripted oracle's evaluation (its results.json, python -m dexvip.evaluation.oracle), shown as the
-# reference for Functionality and Posture, e.g. results/oracle/metrics/results.json (null: no oracle section).
+# reference for Functionality and Posture, e.g. results/oracle/metrics/results.json (null: <out_dir>/oracle/results.json
+# if there is one, else no oracle section).
 oracle_results: null
 # Bootstrap intervals: coverage, resamples, generator seed (also the TSNE's).
 confidence: 0.95

@@ -711,6 +711,9 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
 
 
 # ----- the oracle and the provenance ----------------------------------------------------------------------
+ORACLE_BESIDE = Path("oracle") / "results.json"
+
+
 def load_oracle(path: str | os.PathLike) -> dict:
     """An oracle evaluation's ``results.json`` (``write_evaluation``'s format)."""
     file = Path(path)
@@ -795,8 +798,10 @@ def build_report(rcfg: ReportConfig) -> Path:
     reference = rcfg.reference or ("dexvip" if "dexvip" in groups else next(iter(groups)))
     if reference not in groups:
         raise ReportError(f"reference '{reference}' is none of the methods found: {', '.join(groups)}")
-    oracle = load_oracle(rcfg.oracle_results) if rcfg.oracle_results else None
     out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0]) / "report"
+    # An oracle evaluation kept beside the report is its reference unless another is named.
+    oracle_path = rcfg.oracle_results or (str(out / ORACLE_BESIDE) if (out / ORACLE_BESIDE).is_file() else None)
+    oracle = load_oracle(oracle_path) if oracle_path else None
     out.mkdir(parents=True, exist_ok=True)
     priors = _load_priors(rcfg.priors_file or next((r.priors_path for r in runs if r.priors_path), None))
     conf, resamples, seed = float(rcfg.confidence), int(rcfg.resamples), int(rcfg.seed)
@@ -833,7 +838,7 @@ def build_report(rcfg: ReportConfig) -> Path:
             lines += [""] + robustness_table(name, grid)
     if oracle is not None:
         lines += ["", "## The scripted oracle (reference for Functionality and Posture)", ""]
-        lines += oracle_section(rcfg.oracle_results, oracle, runs)
+        lines += oracle_section(oracle_path, oracle, runs)
     lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, dirs, out), "```", "",
               "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
               "from the commit):", ""] + code_versions(runs)

@@ -300,3 +300,14 @@ def test_a_missing_oracle_file_is_a_one_line_error(tmp_path):
         run(report_config(f"dirs=[{root}]", f"oracle_results={tmp_path / 'absent.json'}"))
     assert str(exit_info.value.code) == f"report: oracle_results: no such file {tmp_path / 'absent.json'}"
     assert not (root / "report").exists()
+
+
+def test_an_oracle_evaluation_beside_the_report_is_its_reference_by_default(tmp_path):
+    root = tmp_path / "sweep"
+    write_run(root, "dexvip", "none", 0, 1.0, 70.0)
+    beside = tmp_path / "report" / "oracle" / "results.json"
+    beside.parent.mkdir(parents=True)
+    beside.write_text(json.dumps(ORACLE))
+    report = build(tmp_path, root)
+    assert "| cup_standin | 10 | 80.0 | 40.0 | 12.5 | 67.4 |" in report
+    assert "oracle_results=" not in report[report.index("## Reproduce"):]
