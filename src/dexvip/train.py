@@ -240,6 +240,11 @@ class Trainer:
             self.env.set_seed(seed)
         torch.manual_seed(seed)
 
+    @property
+    def stop_signal(self) -> int | None:
+        """The signal (SIGINT or SIGTERM) that stopped training early, if one did."""
+        return self._stop_signal
+
     def _on_signal(self, signum, frame) -> None:
         del frame
         self._stop_signal = signum
@@ -500,6 +505,11 @@ def _run(cfg: DictConfig) -> float:
     log.info("summary: %s", summary)
     print(f"train summary: frames={summary['frames']} success_rate={summary['success_rate']:.3f} "
           f"lift_rate={summary['lift_rate']:.3f} fps={summary['fps']:.0f} run_dir={run_dir}")
+    if trainer.stop_signal is not None:
+        # The shell's status for a program ended by a signal: a multirun stops here too, its later jobs unstarted.
+        print(f"interrupted by signal {trainer.stop_signal} at {trainer.frames} frames: checkpoint written, "
+              f"resume=true continues it")
+        raise SystemExit(128 + trainer.stop_signal)
     return summary["success_rate"]
 
 

@@ -215,7 +215,7 @@ def test_sigterm_writes_a_checkpoint_and_exits(tmp_path):
     import signal
 
     returncode, stderr = _interrupt_a_long_run(tmp_path, signal.SIGTERM)
-    assert returncode == 0, stderr[-2000:]
+    assert returncode == 128 + signal.SIGTERM and "Traceback" not in stderr, stderr[-2000:]
     state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert 0 < state["frames"] < 1_000_000
     assert state["frames"] == records(tmp_path)[-1]["frames"]
@@ -228,10 +228,34 @@ def test_ctrl_c_with_collector_processes_writes_a_checkpoint_and_exits_cleanly(t
     returncode, stderr = _interrupt_a_long_run(
         tmp_path, signal.SIGINT, "collector.workers=2", "collector.frames_per_batch=400", group=True
     )
-    assert returncode == 0 and "Traceback" not in stderr, stderr[-2000:]
+    assert returncode == 128 + signal.SIGINT and "Traceback" not in stderr, stderr[-2000:]
     state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert state["frames"] == records(tmp_path)[-1]["frames"] > 0
     assert "signal 2: checkpoint written" in (tmp_path / "train.log").read_text()
+
+
+@pytest.mark.slow
+def test_a_signal_stops_a_multirun_before_its_next_job(tmp_path):
+    import signal
+    import time
+
+    sweep = tmp_path / "sweep"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "dexvip.train", "-m", "experiment=smoke", "seed=0,1", "collector.total_frames=1000000",
+         "eval.after_training=false", f"hydra.sweep.dir={sweep}"],
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")},
+    )
+    metrics = sweep / "0" / "metrics.jsonl"
+    deadline = time.monotonic() + 120
+    while not (metrics.exists() and metrics.read_text().strip()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGTERM)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM and "Traceback" not in stderr, stderr[-2000:]
+    assert "interrupted by signal 15" in stdout
+    assert load_checkpoint(sweep / "0" / "checkpoints" / "last.pt")["frames"] > 0
+    assert not (sweep / "1").exists()
 
 
 def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
