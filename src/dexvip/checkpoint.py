@@ -23,15 +23,24 @@ def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> None:
     """Write ``state`` to ``path`` through a temporary file in the same folder and a rename, so a crash
     mid-write leaves the previous checkpoint intact."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-    os.close(handle)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+        os.close(handle)
         torch.save({"version": CHECKPOINT_VERSION, **state}, tmp)
         os.replace(tmp, path)
+    except OSError as error:  # a full disk, an unwritable or missing folder: the previous checkpoint stays
+        raise CheckpointError(f"cannot write checkpoint {path}: {_os_error_text(error)}") from None
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _os_error_text(error: OSError) -> str:
+    """The reason, and the path at fault when the system names one (e.g. a file where a folder should be)."""
+    reason = error.strerror or str(error)
+    return f"{reason} ({error.filename})" if error.filename and not str(error.filename).endswith(".tmp") else reason
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
@@ -48,9 +57,23 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return state
 
 
+# What a training run saves and a resumed one reads back (``dexvip.train.Trainer.save``).
+RESUME_KEYS = ("loss", "optimizer", "env_transform", "frames", "iteration", "elapsed", "rng", "config")
+
+
+def check_complete(state: dict[str, Any], keys: tuple[str, ...], path: str | os.PathLike) -> None:
+    """Refuse a checkpoint that lacks any of ``keys`` (written by another version of this code, or by hand)."""
+    missing = [key for key in keys if key not in state]
+    if missing:
+        raise CheckpointError(f"checkpoint {path} lacks {', '.join(missing)}: not written by this version of dexvip")
+
+
 def check_compatible(state: dict[str, Any], obs: str, path: str | os.PathLike) -> None:
-    """Refuse a checkpoint trained with another observation setup than ``obs``."""
-    saved = state["config"]["obs"]["name"]
+    """Refuse a checkpoint trained with another observation setup than ``obs``, or that does not say which."""
+    try:
+        saved = state["config"]["obs"]["name"]
+    except (KeyError, TypeError):
+        raise CheckpointError(f"checkpoint {path} holds no config.obs.name: not a dexvip run checkpoint") from None
     if saved != obs:
         raise CheckpointError(f"checkpoint {path} was trained with obs={saved}, not obs={obs}")
 
@@ -73,14 +96,17 @@ def keep_snapshot(checkpoint: str | os.PathLike, frames: int, keep: int) -> Path
     delete all but the newest ``keep`` copies."""
     checkpoint = Path(checkpoint)
     target = snapshot_path(checkpoint.parent, frames)
-    handle, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=checkpoint.parent)
-    os.close(handle)
+    tmp = None
     try:
+        handle, tmp = tempfile.mkstemp(prefix=target.name, suffix=".tmp", dir=checkpoint.parent)
+        os.close(handle)
         shutil.copyfile(checkpoint, tmp)
         os.replace(tmp, target)
+        for old in kept_snapshots(checkpoint.parent)[:-keep]:
+            old.unlink()
+    except OSError as error:
+        raise CheckpointError(f"cannot write checkpoint {target}: {_os_error_text(error)}") from None
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-    for old in kept_snapshots(checkpoint.parent)[:-keep]:
-        old.unlink()
     return target
