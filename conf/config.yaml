@@ -21,6 +21,8 @@ defaults:
 
 seed: 0
 device: cpu
+# true: continue this run dir's checkpoints/last.pt (an error if there is none); auto: continue it if there is
+# one, else start a new run (a sweep job requeued or started for the first time); false: a new run.
 resume: false
 # A checkpoint (checkpoints/last.pt) at every multiple of this many collected frames, and at the end.
 checkpoint_interval: 100000

@@ -78,6 +78,6 @@ def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation(
     assert compare.reward == quick.reward and compare.env == quick.env and compare.agent == quick.agent
     assert compare.objects == quick.objects and compare.shaping == quick.shaping and compare.noise == quick.noise
     assert (compare.collector.workers, compare.collector.worlds_per_worker) == (2, 10)
-    assert compare.collector.total_frames == 1_200_000 and compare.resume
+    assert compare.collector.total_frames == 1_200_000 and compare.resume == "auto"
     assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)
     assert compare.eval.after_training_episodes_per_object >= 20

@@ -17,7 +17,7 @@ collector:
   total_frames: 1200000
 checkpoint_interval: 100000
 checkpoints_kept: 3
-resume: true
+resume: auto
 eval:
   after_training_episodes_per_object: 20
   select_from: 3

@@ -249,7 +249,10 @@ class EvalConfig:
 class Config:
     seed: int = 0
     device: str = "cpu"
-    resume: bool = False
+    # true: continue the run dir's checkpoint (an error if there is none); auto: continue it if there is one,
+    # else start a new run (a requeued sweep job); false: a new run. A bool or the string "auto" (the command
+    # line's resume=true parses as a bool); dexvip.validation refuses any other string.
+    resume: bool | str = False
     checkpoint_interval: int = MISSING
     checkpoints_kept: int = 0
     env: EnvConfig = field(default_factory=EnvConfig)

@@ -49,6 +49,7 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 
 from dexvip.errors import UserError
+from dexvip.validation import check_run_config, positive_int
 
 DEMO_VERSION = 1
 OBSERVATION_KEYS = ("joint_pos", "joint_vel", "touch", "hand_aff_dist")
@@ -104,7 +105,7 @@ def read_demo_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
             arrays = {key: data[key] for key in data.files}
     except Exception as error:  # numpy raises several types for a torn or foreign file
         raise DemoError(f"demonstrations {path} cannot be read ({type(error).__name__})") from None
-    if int(arrays.get("version", -1)) != DEMO_VERSION:
+    if arrays.get("version", np.array(-1)).tolist() != DEMO_VERSION:  # tolist: any shape or dtype compares
         raise DemoError(f"demonstrations {path}: 'version' must be {DEMO_VERSION}")
     missing = [k for k in ("objects", "action", *OBSERVATION_KEYS) if k not in arrays]
     if missing:
@@ -265,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     rec.add_argument("overrides", nargs="*", help="training config overrides (group=option, key=value)")
     rec.add_argument("--objects", help="object set (conf/objects) or comma-separated names; default: the config's objects")
-    rec.add_argument("--per-object", type=int, default=25)
+    rec.add_argument("--per-object", type=positive_int, default=25)
     rec.add_argument("--out", type=Path, default=Path("oracle_demos.npz"))
     rec.add_argument("--keep-failed", action="store_true", help="keep demonstrations that did not lift")
     args = parser.parse_args(argv)
@@ -292,6 +293,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "oracle": OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle,
     })
     try:
+        check_run_config(train_cfg)
         if args.objects is None:
             assets = list(load_assets(train_cfg.objects))
         else:

@@ -36,7 +36,15 @@ from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
-from dexvip.checkpoint import CheckpointError, check_compatible, keep_snapshot, load_checkpoint, save_checkpoint
+from dexvip.checkpoint import (
+    RESUME_KEYS,
+    CheckpointError,
+    check_compatible,
+    check_complete,
+    keep_snapshot,
+    load_checkpoint,
+    save_checkpoint,
+)
 from dexvip.cli import run_hydra
 from dexvip.config import register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
@@ -47,6 +55,7 @@ from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 from dexvip.seeds import derived_seed
 from dexvip.sim.world import action_mode_name, choice_name, load_assets
+from dexvip.validation import check_training_config
 from dexvip.warning_filters import ignore_unavoidable_warnings
 
 # At import: a spawned collector process imports this module (as __mp_main__) before TorchRL's collectors.
@@ -105,22 +114,8 @@ class Trainer:
         self.cfg = cfg
         self.run_dir = run_dir
         self.checkpoint_path = run_dir / CHECKPOINT_NAME
+        check_training_config(cfg)
         collector = cfg.collector
-        worlds = collector.workers * collector.worlds_per_worker
-        if collector.frames_per_batch % worlds:
-            raise UserError(
-                f"collector.frames_per_batch={collector.frames_per_batch} must be a multiple of "
-                f"collector.workers * collector.worlds_per_worker = {worlds}"
-            )
-        if collector.physics_threads < 1:
-            raise UserError(f"collector.physics_threads={collector.physics_threads}: must be >= 1")
-        minibatches = cfg.agent.ppo.minibatches
-        if collector.frames_per_batch % minibatches:
-            raise UserError(
-                f"agent.ppo.minibatches={minibatches} must divide collector.frames_per_batch={collector.frames_per_batch}"
-            )
-        if cfg.device != "cpu" and not torch.cuda.is_available():
-            raise UserError(f"device={cfg.device}: CUDA is not available here (use device=cpu)")
         state = self._load_resume_state() if cfg.resume else None
         torch.manual_seed(cfg.seed)
         # One worker: the worlds are stepped in this process and a resumed run continues bit-exactly.
@@ -192,11 +187,20 @@ class Trainer:
 
     # ----- checkpoints --------------------------------------------------------------------------------
     def _load_resume_state(self) -> dict | None:
+        """The checkpoint this run continues from. ``resume=true`` needs one: a run that was meant to continue does
+        not start over unnoticed; ``resume=auto`` continues one if there is one, else starts a new run (a sweep
+        job requeued before its first checkpoint, or started for the first time)."""
         if not self.checkpoint_path.exists():
-            log.info("resume=true but %s does not exist yet: starting a new run", self.checkpoint_path)
+            if self.cfg.resume != "auto":
+                raise CheckpointError(
+                    f"resume=true: no checkpoint to resume at {self.checkpoint_path} (resume=auto starts a new run "
+                    "when there is none)"
+                )
+            log.info("resume=auto: no checkpoint at %s yet, starting a new run", self.checkpoint_path)
             return None
         state = load_checkpoint(self.checkpoint_path)
         check_compatible(state, self.cfg.obs.name, self.checkpoint_path)
+        check_complete(state, RESUME_KEYS, self.checkpoint_path)
         return state
 
     def _restore(self, state: dict) -> None:

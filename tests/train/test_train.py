@@ -17,6 +17,7 @@ from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog, read_metrics
 from dexvip.train import Trainer, override_text, preset_settings
+from dexvip.validation import check_training_config
 from tests.conftest import compose_config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -172,6 +173,33 @@ def test_zero_physics_threads_fails_in_one_line_naming_the_key(tmp_path):
     assert result.returncode != 0
     assert "Traceback" not in result.stderr
     assert "collector.physics_threads=0" in result.stderr
+
+
+@pytest.mark.parametrize(("override", "value"), [("resume=true", True), ("resume=false", False), ("resume=auto", "auto")])
+def test_resume_takes_true_false_or_auto_on_the_command_line(override, value):
+    cfg = compose_config("experiment=smoke", override)
+    assert cfg.resume == value and type(cfg.resume) is type(value)
+    check_training_config(cfg)
+
+
+def test_resume_true_without_a_checkpoint_names_it_and_suggests_auto(tmp_path):
+    checkpoint = tmp_path / "checkpoints" / "last.pt"
+    with pytest.raises(UserError, match=re.escape(f"no checkpoint to resume at {checkpoint} (resume=auto")):
+        Trainer(compose_config("experiment=smoke", "resume=true"), tmp_path)
+
+
+def test_resume_auto_starts_a_new_run_then_continues_its_checkpoint(tmp_path):
+    """The requeued sweep job: a new run while there is no checkpoint, the checkpoint's run once there is one."""
+    overrides = ("experiment=smoke", "eval.after_training=false", "collector.normalize_observations=false")
+    fresh = Trainer(compose_config(*overrides, "resume=auto"), tmp_path)
+    assert fresh.frames == 0
+    fresh.frames = 200  # as if it had collected a batch
+    fresh.save()
+    fresh.close()
+    for resume, frames in (("auto", 200), ("true", 200), ("false", 0)):
+        trainer = Trainer(compose_config(*overrides, f"resume={resume}"), tmp_path)
+        assert trainer.frames == frames, resume
+        trainer.close()
 
 
 def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):

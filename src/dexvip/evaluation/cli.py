@@ -12,12 +12,14 @@ from dexvip.evaluation.config import SCHEMAS
 from dexvip.evaluation.protocol import EvaluationError
 from dexvip.evaluation.runs import evaluate_checkpoint, evaluate_sweep
 from dexvip.evaluation.tables import summary_line
+from dexvip.validation import check_evaluate_config
 
 
 def run(ecfg: DictConfig) -> dict:
     """The entry point's body: one checkpoint or a sweep; bad input exits with one line."""
     ecfg = OmegaConf.to_object(ecfg)
     try:
+        check_evaluate_config(ecfg)
         if (ecfg.checkpoint is None) == (ecfg.sweep is None):
             raise EvaluationError("give exactly one of checkpoint=<run>/checkpoints/last.pt or sweep=<dir>")
         if ecfg.sweep is not None:

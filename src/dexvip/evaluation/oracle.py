@@ -28,6 +28,7 @@ from dexvip.evaluation.tables import report_evaluation, summary_line
 from dexvip.evaluation.worlds import WorldSettings
 from dexvip.evaluation.writers import write_evaluation
 from dexvip.sim.world import action_mode_name
+from dexvip.validation import check_run_config, positive_int
 
 
 class OracleFactory:
@@ -74,9 +75,9 @@ def evaluate_oracle(cfg: DictConfig, oracle_params: dict, episodes_per_object: i
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m dexvip.evaluation.oracle", description=__doc__.splitlines()[0])
     parser.add_argument("overrides", nargs="*", help="training config overrides (group=option, key=value)")
-    parser.add_argument("--episodes-per-object", type=int, default=10)
+    parser.add_argument("--episodes-per-object", type=positive_int, default=10)
     parser.add_argument("--out", type=Path, default=Path("outputs/oracle_eval"))
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--workers", type=positive_int, default=1)
     args = parser.parse_args(argv)
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
@@ -89,6 +90,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     try:
         with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
             cfg = compose("config", overrides=list(args.overrides))
+        check_run_config(cfg)
         params = OmegaConf.to_container(OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle)
         evaluation = evaluate_oracle(cfg, params, args.episodes_per_object, args.out, args.workers)
     except (HydraException, OmegaConfBaseException) as error:

@@ -81,6 +81,9 @@ def load_policy(checkpoint: str | os.PathLike, obs: str | None = None) -> tuple[
     try:
         # On the current schema, so fields added since the run was trained take their defaults.
         cfg = OmegaConf.merge(OmegaConf.structured(Config), state["config"])
+        missing = sorted(OmegaConf.missing_keys(cfg))
+        if missing:
+            raise CheckpointError(f"checkpoint {checkpoint}'s config lacks {', '.join(missing)}: written by an older dexvip")
         if obs is not None:
             check_compatible(state, obs, checkpoint)
         actor, _ = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)

@@ -24,6 +24,7 @@ from dexvip.evaluation.tables import format_robustness, format_sweep, report_eva
 from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats
 from dexvip.evaluation.writers import json_safe, write_evaluation, write_robustness
 from dexvip.metrics import aggregate_summaries
+from dexvip.validation import check_protocol
 
 
 def run_description(cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None) -> dict:
@@ -55,6 +56,7 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     world_cfg = evaluation_world_config(cfg, ecfg.noise)
     # An eval=<option> of the command line replaces the run's whole protocol, its episode count and workers too.
     eval_cfg = ecfg.eval if ecfg.eval is not None else cfg.eval
+    check_protocol(eval_cfg, cfg.env, ecfg.stability, where="" if ecfg.eval is not None else f"checkpoint {checkpoint}: ")
     protocol = evaluation_protocol(cfg, eval_cfg, ecfg.stability)
     n = ecfg.episodes_per_object if ecfg.episodes_per_object is not None else int(eval_cfg.episodes_per_object)
     names = run_object_names(cfg)

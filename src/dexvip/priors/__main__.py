@@ -64,6 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from dexvip.priors.io import Summary
+from dexvip.validation import positive_int
 
 # The same folder as config ``priors.path`` (conf/priors): $DEXVIP_ASSETS if set, else ./assets.
 ASSETS = Path(os.environ.get("DEXVIP_ASSETS", "assets")) / "priors"
@@ -179,13 +180,6 @@ def _tsne(args: argparse.Namespace, echo: Callable[[str], None]) -> None:
     echo(f"wrote {args.out}")
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 def make_parser() -> argparse.ArgumentParser:
     from dexvip.priors.bank import OBJECTS
 
@@ -201,7 +195,7 @@ def make_parser() -> argparse.ArgumentParser:
     bank = sub.add_parser("bank", help="regenerate the synthetic pose bank")
     bank.add_argument("--out", default=str(BANK))
     bank.add_argument("--human-hand", default=str(HUMAN_HAND))
-    bank.add_argument("--samples-per-object", type=_positive_int, default=26)
+    bank.add_argument("--samples-per-object", type=positive_int, default=26)
     bank.add_argument("--outlier-fraction", type=float, default=0.2)
     bank.add_argument("--angle-noise-deg", type=float, default=5.0)
     bank.add_argument("--size-spread", type=float, default=0.08)
@@ -214,8 +208,8 @@ def make_parser() -> argparse.ArgumentParser:
     estimate.add_argument("inputs", nargs="+", help="files or folders")
     estimate.add_argument("--out", required=True, help="records file (.npz)")
     estimate.add_argument("--object", default=None, help="object grasped in all inputs (default: folder name)")
-    estimate.add_argument("--stride", type=_positive_int, default=1, help="use every N-th video frame")
-    estimate.add_argument("--max-frames", type=_positive_int, default=None, help="sampled frames per video")
+    estimate.add_argument("--stride", type=positive_int, default=1, help="use every N-th video frame")
+    estimate.add_argument("--max-frames", type=positive_int, default=None, help="sampled frames per video")
     estimate.add_argument("--selfie", action="store_true", help="footage is mirrored (front camera)")
     estimate.add_argument("--mirror-left", action="store_true", help="mirror left hands into right hands")
     estimate.add_argument("--model-complexity", type=int, choices=(0, 1), default=1)
@@ -231,8 +225,8 @@ def make_parser() -> argparse.ArgumentParser:
     build.add_argument("--poses", default=str(POSES), help="also store all retargeted poses ('' for none)")
     build.add_argument("--method", choices=("optimisation", "analytic"), default="optimisation")
     build.add_argument("--little-metacarpal-ratio", type=float, default=0.25)
-    build.add_argument("--k", type=_positive_int, default=None, help="clusters (default: by silhouette)")
-    build.add_argument("--k-max", type=_positive_int, default=6)
+    build.add_argument("--k", type=positive_int, default=None, help="clusters (default: by silhouette)")
+    build.add_argument("--k-max", type=positive_int, default=6)
     build.add_argument("--seed", type=int, default=0)
     build.set_defaults(run=_build)
 

@@ -538,7 +538,9 @@ class OracleRunConfig:
 def run(cfg) -> dict[str, list[EpisodeResult]]:
     """Evaluate the oracle on ``cfg.objects`` (an ``OracleRunConfig``) and print per-object rates, then the summary."""
     from dexvip.sim.world import load_assets, make_world
+    from dexvip.validation import check_oracle_config
 
+    check_oracle_config(cfg)
     params = OracleParams.from_config(cfg.oracle)
     env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=cfg.seed)
     results = evaluate(env, OraclePolicy(env.task, params), cfg.yaws)
