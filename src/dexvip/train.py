@@ -46,6 +46,7 @@ from dexvip.checkpoint import (
     save_checkpoint,
 )
 from dexvip.cli import run_hydra
+from dexvip.cluster import requeue_signal, start_resource_tracker_deaf_to_requeue, under_scheduler
 from dexvip.config import register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
@@ -69,8 +70,12 @@ CHECKPOINT_NAME = "checkpoints/last.pt"
 def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: bool, transform_state: dict | None):
     """``make_env`` in a collector process, which ignores Ctrl-C: the terminal sends SIGINT to every process of
     its group, and the training process handles it (fetches the workers' statistics, writes a checkpoint,
-    then stops them)."""
+    then stops them). In a scheduler's job it also ignores SIGTERM and the requeue signal, which SLURM sends
+    to every process of the job: the training process handles them, and stops its workers."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if under_scheduler():
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(requeue_signal(), signal.SIG_IGN)
     return make_env(cfg, worlds, seed, normalize, transform_state, cfg.collector.physics_threads)
 
 
@@ -152,6 +157,10 @@ class Trainer:
             # A hard kill leaves the records logged after the last checkpoint, which this run logs again.
             self.metrics.drop_after(self.frames)
         self._stop_signal: int | None = None
+        # In a submitit job, SIGTERM asks for a checkpoint and training goes on (see ``_on_signal``).
+        self._checkpoint_asked = False
+        self._last_checkpoint = self.frames
+        self._requeue_signalled = False
 
     def _make_bc_term(self) -> BehaviourCloningTerm:
         """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
@@ -250,8 +259,24 @@ class Trainer:
         return self._stop_signal
 
     def _on_signal(self, signum, frame) -> None:
+        """SIGINT, SIGTERM: checkpoint after this batch and stop. In a submitit job, SIGTERM only checkpoints:
+        submitit ignores it, as it precedes the requeue signal on a preemption (or SLURM's own kill and
+        requeue), and a job that exited on it would end unfinished, without a result, instead of requeued."""
         del frame
-        self._stop_signal = signum
+        if signum == signal.SIGTERM and under_scheduler():
+            self._checkpoint_asked = True
+        else:
+            self._stop_signal = signum
+
+    def _on_requeue(self, submitit_handler, signum, frame) -> None:
+        """submitit's requeue signal: log, then its handler requeues the job and ends this process at once (a
+        batch may take longer than the notice before the time limit). Nothing is saved mid-batch: the requeued
+        job continues from the last checkpoint (and so does a later ``resume=true`` if submitit does not requeue,
+        after too many time-outs)."""
+        log.warning("signal %d: submitit requeues this job at %d frames; it continues from the checkpoint at %d "
+                    "frames", signum, self.frames, self._last_checkpoint)
+        self._requeue_signalled = True
+        submitit_handler(signum, frame)
 
     @property
     def in_process(self) -> bool:
@@ -284,6 +309,10 @@ class Trainer:
             log.info("run already complete: %d frames of %d", self.frames, total)
             return self.summary([])
         previous = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        if under_scheduler() and callable(submitit_handler := signal.getsignal(requeue_signal())):
+            previous[requeue_signal()] = signal.signal(
+                requeue_signal(), functools.partial(self._on_requeue, submitit_handler)
+            )
         collector = self._make_collector(remaining)
         if self._resume_env_state is not None and self.in_process:
             # Building the collector reset the env, which fed the normaliser one more observation than the
@@ -297,7 +326,7 @@ class Trainer:
         bar = tqdm(total=total, initial=self.frames, unit="frame", disable=not cfg.logger.progress_bar, dynamic_ncols=True)
         minibatch_size = cfg.collector.frames_per_batch // cfg.agent.ppo.minibatches
         history: list[dict] = []
-        last_checkpoint = self.frames
+        self._last_checkpoint = self.frames
         tick = time.perf_counter()
         try:
             for batch in collector:
@@ -329,20 +358,28 @@ class Trainer:
                 # which would put one observation too many into the saved normaliser statistics.
                 finished = self.frames >= total or self._stop_signal is not None
                 # At every multiple of the interval, so a resumed run checkpoints at the same frames.
-                periodic = self.frames // cfg.checkpoint_interval > last_checkpoint // cfg.checkpoint_interval
-                if finished or periodic:
+                periodic = self.frames // cfg.checkpoint_interval > self._last_checkpoint // cfg.checkpoint_interval
+                if finished or periodic or self._checkpoint_asked:
                     self._fetch_worker_statistics(collector)
                     self.save()
-                    last_checkpoint = self.frames
-                    if cfg.checkpoints_kept and self._stop_signal is None:
+                    self._last_checkpoint = self.frames
+                    if cfg.checkpoints_kept and (finished or periodic) and self._stop_signal is None:
                         keep_snapshot(self.checkpoint_path, self.frames, cfg.checkpoints_kept)
+                    if self._checkpoint_asked and not finished:
+                        log.warning("SIGTERM in a submitit job: checkpoint written at %d frames, training goes on "
+                                    "(submitit requeues the job on its signal)", self.frames)
+                    self._checkpoint_asked = False
                 if self._stop_signal is not None:
                     log.warning("signal %d: checkpoint written at %d frames, exiting", self._stop_signal, self.frames)
                     break
                 self._reseed()
                 tick = time.perf_counter()
-        except BaseException:
-            self.save()  # an error mid-run: keep what was learned
+        # An error mid-run: keep what was learned. Not when submitit's requeue signal ends the process mid-batch
+        # (a SystemExit, or its error when it does not requeue): that state would not continue as the run would
+        # have gone on, so the last checkpoint stays.
+        except Exception:
+            if not self._requeue_signalled:
+                self.save()
             raise
         finally:
             bar.close()
@@ -486,6 +523,8 @@ def log_run_header(run: dict) -> None:
 
 
 def _run(cfg: DictConfig) -> float:
+    if under_scheduler():
+        start_resource_tracker_deaf_to_requeue()
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run = describe_run(cfg, HydraConfig.get().runtime.choices.get("experiment"))
     log_run_header(run)
@@ -519,7 +558,12 @@ def _run(cfg: DictConfig) -> float:
 
 def main() -> None:
     register_configs()
-    run_hydra("config", run)
+    # ``run`` by its importable name, not as ``__main__.run`` (``python -m dexvip.train``): a submitit job
+    # unpickles its task by reference then, importing this module and its warning filters, instead of a copy
+    # of ``__main__``'s functions and classes pickled by value.
+    from dexvip.train import run as task
+
+    run_hydra("config", task)
 
 
 if __name__ == "__main__":
