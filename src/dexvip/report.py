@@ -666,6 +666,9 @@ def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int =
         if not curves[name]:
             return f"{title}: n/a (no {name} run has metrics.jsonl)"
     level_end, level = curves[BASELINE][-1]
+    if level <= 0.0:
+        return (f"{title}: n/a ({BASELINE}'s final training success, its window ending at {_frames(level_end)}, is "
+                f"0.0%: there is nothing to reach)")
     reached = {name: frames_to_reach(curve, level) for name, curve in curves.items()}
     seeds = {name: _seeds(sum(1 for r in groups[name] if r.metrics)) for name in curves}
     text = f"{title}: {BASELINE}'s final {level:.1f}% (its window ending at {_frames(level_end)}) is reached by " + \

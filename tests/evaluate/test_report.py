@@ -261,6 +261,15 @@ def test_frames_to_reach_graffs_final_training_success(tmp_path):
     assert "ratio 0.60" in answer
 
 
+def test_a_graff_that_never_grasped_leaves_nothing_to_reach(tmp_path):
+    write_training(tmp_path, "graff", 0, [0, 0, 0])
+    write_training(tmp_path, "dexvip", 0, [0, 20, 40])
+    groups = group_runs([load_run(path) for path in sorted(tmp_path.iterdir())])
+    answer = speed_answer(groups, "dexvip")
+    assert answer.endswith("n/a (graff's final training success, its window ending at 300k, is 0.0%: there is "
+                           "nothing to reach)")
+
+
 def test_a_reference_below_graffs_final_success_does_not_reach_it(tmp_path):
     groups = training_groups(tmp_path, [20, 30, 40, 45, 45])
     assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), 50.0) is None
