@@ -208,9 +208,8 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
             "(24 pairs, 2 seeds); dexvip vs noprior: n/a (no noprior runs)") in questions
     assert ("dexvip 100.0 ± 0.0 (2 seeds) vs graff 0.0 ± 0.0 (2 seeds); paired P(improvement) 1.00 "
             "(24 pairs, 2 seeds)") in questions
-    # write_run's training (5000 frames) is one window, and graff's success 0: both reach it there.
-    assert ("graff's final 0.0% (its window ending at 100k) is reached by dexvip (2 seeds) at 100k frames, "
-            "graff (2 seeds) at 100k frames; ratio 1.00") in questions
+    # write_run's training (5000 frames) is one window, and graff's success there is 0.
+    assert "n/a (graff's final training success, its window ending at 100k, is 0.0%: there is nothing to reach)" in questions
     assert "| dexvip | 100.0 ± 0.0 (2 seeds) | n/a (no com runs) | n/a (no noprior runs) |" in questions
     assert "| com | n/a (no com runs) |  |  |" in questions
     reproduce = report[report.index("## Reproduce"):]
