@@ -10,13 +10,15 @@ Rows, measured in interleaved blocks (each row once per block, in rotating order
             batch of the same policy on the run's worlds (20 in the quickstart), split over 2 threads (one per
             core: MuJoCo releases the GIL); each replay is checked to end in the recorded final state
 With ``--baseline-src DIR`` (another checkout's ``src``, e.g. of the previous commit) a ``baseline`` train row
-runs that code in the same blocks, for an A/B of the loop. ``--scaling worlds|workers|objects`` replaces the
+runs that code in the same blocks, for an A/B of the loop. With ``--collector ray`` a ``ray`` row runs the same
+loop with ``collector=ray`` (the same workers as actors of a local Ray the run starts; ``.[cluster]``) beside
+the ``train`` row's collector processes (TorchRL's MultiSyncCollector). ``--scaling worlds|workers|objects`` replaces the
 rows by the scaling series of the benchmark docs (worlds per process, collector processes, 3 vs 27 objects).
 The quickstart's settings unless overrides say otherwise. The last line is
 ``train_frames_per_s=<n> collect_frames_per_s=<n> physics_steps_per_s=<n>``.
 
     python bench/train_speed.py --policy assets/policies/quickstart_seed0.pt [--blocks 3] [--batches 8]
-        [--baseline-src ../old/src] [--scaling worlds] [hydra overrides ...]
+        [--baseline-src ../old/src] [--collector ray] [--scaling worlds] [hydra overrides ...]
 """
 
 from __future__ import annotations
@@ -198,6 +200,7 @@ def main() -> None:
     parser.add_argument("--batches", type=int, default=8, help="batches per train row (the first is not timed)")
     parser.add_argument("--checkpoint-every", type=int, default=4, help="batches between checkpoints")
     parser.add_argument("--baseline-src", type=Path, help="another checkout's src/ for a baseline train row")
+    parser.add_argument("--collector", choices=["ray"], help="also a row of the loop with this collector")
     parser.add_argument("--scaling", choices=sorted(SCALING), help="run a scaling series instead")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the training config")
@@ -211,6 +214,8 @@ def main() -> None:
     rows = [("train", src, args.overrides)]
     if args.baseline_src:
         rows.append(("baseline", args.baseline_src.resolve(), args.overrides))
+    if args.collector:
+        rows.append((args.collector, src, [f"collector={args.collector}", *args.overrides]))
     if args.scaling:
         rows = [(label, src, [*args.overrides, *extra]) for label, extra in SCALING[args.scaling]]
     results: dict[str, list[dict]] = {label: [] for label, _, _ in rows}
@@ -247,6 +252,9 @@ def main() -> None:
     if "baseline" in results:
         ratio = np.median([a["train"] / b["train"] for a, b in zip(results["train"], results["baseline"])])
         print(f"train/baseline={ratio:.2f} (median of per-block ratios)")
+    if "ray" in results:
+        ratio = np.median([a["train"] / b["train"] for a, b in zip(results["ray"], results["train"])])
+        print(f"ray/train={ratio:.2f} (median of per-block ratios: collector=ray against the collector processes)")
     first = next(iter(results.values()))
     # Per block (the rows of a block ran minutes apart at most): the machine's speed drifts between blocks.
     per_block = np.median([v["train"] / rate for v, rate in zip(first, physics)])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import os
 import shutil
 import tempfile
@@ -19,16 +20,31 @@ class CheckpointError(UserError):
     """A checkpoint that is missing, torn, or does not fit the run that loads it."""
 
 
+def on_cpu(value: Any) -> Any:
+    """``value`` with every tensor in it (through dicts, lists and tuples) on the CPU: a checkpoint of a learner
+    on a GPU then loads on a machine without one. Dicts keep their type and attributes (a state dict's
+    ``_metadata``); CPU tensors are not copied."""
+    if isinstance(value, torch.Tensor):
+        return value.cpu()
+    if isinstance(value, dict):
+        moved = copy.copy(value)
+        moved.update((key, on_cpu(item)) for key, item in value.items())
+        return moved
+    if isinstance(value, (list, tuple)):
+        return type(value)(on_cpu(item) for item in value)
+    return value
+
+
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> None:
-    """Write ``state`` to ``path`` through a temporary file in the same folder and a rename, so a crash
-    mid-write leaves the previous checkpoint intact."""
+    """Write ``state`` (its tensors on the CPU, ``on_cpu``) to ``path`` through a temporary file in the same
+    folder and a rename, so a crash mid-write leaves the previous checkpoint intact."""
     path = Path(path)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
         os.close(handle)
-        torch.save({"version": CHECKPOINT_VERSION, **state}, tmp)
+        torch.save({"version": CHECKPOINT_VERSION, **on_cpu(state)}, tmp)
         os.replace(tmp, path)
     except OSError as error:  # a full disk, an unwritable or missing folder: the previous checkpoint stays
         raise CheckpointError(f"cannot write checkpoint {path}: {_os_error_text(error)}") from None

@@ -197,11 +197,20 @@ class AgentConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
 
+class CollectorBackend(enum.Enum):
+    """Where the collector workers run (``dexvip.train.make_collector``)."""
+
+    # Processes of this machine (TorchRL's MultiSyncCollector; 1 worker: the training process itself).
+    processes = "processes"
+    # Ray actors on the machines of a Ray cluster (TorchRL's RayCollector; ``dexvip.ray_collection``).
+    ray = "ray"
+
+
 @dataclasses.dataclass
 class CollectorConfig:
     """Frames are environment steps summed over all worlds. Each of ``workers`` collector processes (1: the
-    training process itself) steps ``worlds_per_worker`` worlds in turn, one TorchRL step for all of them,
-    and runs a copy of the policy (``dexvip.train.make_collector``)."""
+    training process itself) or Ray actors (``backend=ray``) steps ``worlds_per_worker`` worlds in turn, one
+    TorchRL step for all of them, and runs a copy of the policy on the CPU (``dexvip.train.make_collector``)."""
 
     total_frames: int = MISSING
     frames_per_batch: int = MISSING
@@ -213,6 +222,13 @@ class CollectorConfig:
     # Threads that step the physics of one process's worlds (MuJoCo releases the GIL): with one process,
     # one per core uses every core for physics while the policy and the rest run on the main thread.
     physics_threads: int = 1
+    backend: CollectorBackend = CollectorBackend.processes
+    # backend=ray only. The Ray cluster's address (<head>:6379, or auto: the cluster this machine has joined);
+    # None starts a local Ray on this machine for the run.
+    address: Optional[str] = None
+    # CPUs Ray reserves for each worker, and memory (GiB; None: no reservation).
+    num_cpus: float = 1.0
+    memory_gb: Optional[float] = None
 
 
 @dataclasses.dataclass

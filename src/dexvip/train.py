@@ -1,8 +1,9 @@
 """Train a grasping policy with PPO: ``python -m dexvip.train [overrides]``.
 
 Every component is a Hydra config group (``conf/``). The loop follows TorchRL's PPO recipe: a collector
-gathers ``frames_per_batch`` frames from ``workers`` environment processes, GAE computes advantages, and
-``epochs`` passes of minibatch ``ClipPPOLoss`` update the actor-critic.
+gathers ``frames_per_batch`` frames from ``workers`` environment processes (or Ray actors, ``collector=ray``),
+GAE computes advantages, and ``epochs`` passes of minibatch ``ClipPPOLoss`` update the actor-critic on
+``device``; the collectors run a CPU copy of the actor, refreshed after each update.
 
 Exact resume: each iteration ``k`` starts from fresh episodes (``reset_at_each_iter``) with the environments
 and torch reseeded from ``(seed, k)``, and the checkpoint holds the model, optimiser, normaliser
@@ -47,13 +48,14 @@ from dexvip.checkpoint import (
 )
 from dexvip.cli import run_hydra
 from dexvip.cluster import requeue_signal, start_resource_tracker_deaf_to_requeue, under_scheduler
-from dexvip.config import register_configs
+from dexvip.config import CollectorBackend, register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
 from dexvip.envs.noise import true_state_key
 from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
+from dexvip.ray_collection import make_ray_collector, worker0_env_state
 from dexvip.seeds import derived_seed
 from dexvip.sim.world import action_mode_name, choice_name, load_assets
 from dexvip.validation import check_training_config
@@ -68,10 +70,11 @@ CHECKPOINT_NAME = "checkpoints/last.pt"
 
 
 def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: bool, transform_state: dict | None):
-    """``make_env`` in a collector process, which ignores Ctrl-C: the terminal sends SIGINT to every process of
-    its group, and the training process handles it (fetches the workers' statistics, writes a checkpoint,
-    then stops them). In a scheduler's job it also ignores SIGTERM and the requeue signal, which SLURM sends
-    to every process of the job: the training process handles them, and stops its workers."""
+    """``make_env`` in a collector process or Ray actor, which ignores Ctrl-C: the terminal sends SIGINT to every
+    process of its group, and the training process handles it (fetches the workers' statistics, writes a
+    checkpoint, then stops them). In a scheduler's job it also ignores SIGTERM and the requeue signal, which
+    SLURM sends to every process of the job: the training process handles them, and stops its workers. (A Ray
+    actor runs this in its main thread, and one thread of torch per reserved CPU: Ray sets OMP_NUM_THREADS.)"""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if under_scheduler():
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -79,11 +82,22 @@ def _collector_process_env(cfg: DictConfig, worlds: int, seed: int, normalize: b
     return make_env(cfg, worlds, seed, normalize, transform_state, cfg.collector.physics_threads)
 
 
-def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_state: dict | None = None):
-    """TorchRL's collector of ``frames`` frames: over ``env`` in this process when ``collector.workers`` is 1,
-    else over ``collector.workers`` processes, each with its own env of ``worlds_per_worker`` worlds (started
-    from ``transform_state``, worlds seeded from ``seed + i * worlds_per_worker``) and a copy of the policy,
-    which ``update_policy_weights_()`` refreshes."""
+def uses_ray(cfg: DictConfig) -> bool:
+    """Whether the run's collector workers are Ray actors (``collector=ray``) rather than processes here."""
+    return choice_name(cfg.collector.backend) == CollectorBackend.ray.value
+
+
+def collects_in_process(cfg: DictConfig) -> bool:
+    """Whether the training process steps the worlds itself: one worker, not on Ray."""
+    return cfg.collector.workers == 1 and not uses_ray(cfg)
+
+
+def make_collector(cfg: DictConfig, policy_actor, frames: int, env=None, transform_state: dict | None = None):
+    """TorchRL's collector of ``frames`` frames running ``policy_actor`` (on the CPU, where the envs are): over
+    ``env`` in this process when ``collects_in_process``, else over ``collector.workers`` processes here or
+    Ray actors (``collector=ray``), each with its own env of ``worlds_per_worker`` worlds (started from
+    ``transform_state``, worlds seeded from ``seed + i * worlds_per_worker``) and a copy of the policy, which
+    ``update_policy_weights_()`` refreshes."""
     from torchrl.collectors import Collector, MultiSyncCollector
     from torchrl.weight_update import SharedMemWeightSyncScheme
 
@@ -91,12 +105,12 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
         frames_per_batch=cfg.collector.frames_per_batch,
         total_frames=frames,
         reset_at_each_iter=True,
-        device=cfg.device,
+        device="cpu",
         # The policy is feed-forward: no InitTracker or other policy transforms to add.
         auto_register_policy_transforms=False,
     )
-    policy = collection_policy(actor)
-    if cfg.collector.workers == 1:
+    policy = collection_policy(policy_actor)
+    if collects_in_process(cfg):
         return Collector(env, policy, **common)
     worlds = cfg.collector.worlds_per_worker
     factories = [
@@ -105,6 +119,8 @@ def make_collector(cfg: DictConfig, actor, frames: int, env=None, transform_stat
         )
         for i in range(cfg.collector.workers)
     ]
+    if uses_ray(cfg):
+        return make_ray_collector(cfg.collector, factories, policy, common)
     # Atomic weight sync: each worker keeps a private copy of the policy, refreshed by
     # ``update_policy_weights_()``, so a policy call never reads a mix of two weight versions.
     return MultiSyncCollector(
@@ -124,9 +140,10 @@ class Trainer:
         state = self._load_resume_state() if cfg.resume else None
         torch.manual_seed(cfg.seed)
         # One worker: the worlds are stepped in this process and a resumed run continues bit-exactly.
-        # Several: each collector process steps its own env and a copy of the policy; this process keeps a
-        # one-world env that only holds the normaliser statistics (worker 0's, fetched for checkpoints).
-        in_process = collector.workers == 1
+        # Several, or on Ray: each collector process (actor) steps its own env and a copy of the policy; this
+        # process keeps a one-world env that only holds the normaliser statistics (worker 0's, fetched for
+        # checkpoints).
+        in_process = collects_in_process(cfg)
         self.env = make_env(
             cfg,
             collector.worlds_per_worker if in_process else 1,
@@ -141,7 +158,9 @@ class Trainer:
             log.info("critic: its own encoder over the noise-free %s (agent.model.critic_inputs=true_state; "
                      "the paper's shared critic: agent.model.critic_inputs=observed)", ", ".join(true_keys))
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
-        self.loss.to(cfg.device)
+        # The learner (actor, critic and the loss's copies of their parameters) on ``device``.
+        self.device = torch.device(cfg.device)
+        self.loss.to(self.device)
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.agent.ppo.lr)
         self.frames = 0
         self.iteration = 0
@@ -151,6 +170,9 @@ class Trainer:
             self._restore(state)
             # A copy: VecNormV2 adopts the loaded tensors and updates them in place.
             self._resume_env_state = copy.deepcopy(state["env_transform"])
+        # What the collectors and the evaluation after training run: the actor on the CPU, where the envs
+        # are, whatever the learner's device; ``_push_weights`` refreshes it after each update.
+        self.collection_actor = copy.deepcopy(self.actor).to("cpu")
         self.bc_term = self._make_bc_term() if cfg.method.bc_weight_initial > 0 else None
         self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
         if cfg.resume:
@@ -179,7 +201,7 @@ class Trainer:
 
         def sample():
             frames = demos.sample(size)
-            return normalized(frames, vecnorm) if vecnorm is not None else frames
+            return (normalized(frames, vecnorm) if vecnorm is not None else frames).to(self.device)
 
         return BehaviourCloningTerm(
             self.actor, sample, lambda: dapg_weight(method.bc_weight_initial, method.bc_weight_decay, self.iteration)
@@ -280,10 +302,19 @@ class Trainer:
 
     @property
     def in_process(self) -> bool:
-        return self.cfg.collector.workers == 1
+        return collects_in_process(self.cfg)
 
     def _make_collector(self, frames: int):
-        return make_collector(self.cfg, self.actor, frames, self.env if self.in_process else None, self._resume_env_state)
+        return make_collector(
+            self.cfg, self.collection_actor, frames, self.env if self.in_process else None, self._resume_env_state
+        )
+
+    def _push_weights(self, collector) -> None:
+        """The learner's weights into the collectors' policy: copied into the CPU actor (which the in-process
+        collector runs), then sent to every worker's own copy (CPU tensors)."""
+        self.collection_actor.load_state_dict(self.actor.state_dict())
+        if not self.in_process:
+            collector.update_policy_weights_()
 
     def _fetch_worker_statistics(self, collector) -> None:
         """Copy worker 0's env state (normaliser statistics, the noise ramp's step count) into this process's
@@ -292,7 +323,10 @@ class Trainer:
         if self.in_process or not self.env.transform.state_dict():
             return
         try:
-            env_state = collector.state_dict()["worker0"]["env_state_dict"]
+            if uses_ray(self.cfg):
+                env_state = worker0_env_state(collector)
+            else:
+                env_state = collector.state_dict()["worker0"]["env_state_dict"]
         except Exception as error:  # a worker stopped by the same Ctrl-C: keep the statistics last fetched
             log.warning("could not fetch the workers' normaliser statistics (%s): keeping the last ones", error)
             return
@@ -314,6 +348,8 @@ class Trainer:
                 requeue_signal(), functools.partial(self._on_requeue, submitit_handler)
             )
         collector = self._make_collector(remaining)
+        # ray.init (collector=ray) puts a SIGTERM handler of its own in place of this one.
+        signal.signal(signal.SIGTERM, self._on_signal)
         if self._resume_env_state is not None and self.in_process:
             # Building the collector reset the env, which fed the normaliser one more observation than the
             # interrupted run had seen at this point: put its statistics back.
@@ -322,6 +358,8 @@ class Trainer:
             self._fetch_worker_statistics(collector)
         if self.bc_term is not None and self.iteration == 0 and cfg.method.bc_pretrain_steps:
             self._pretrain_bc(cfg.method.bc_pretrain_steps)
+        # Before the first batch: the pre-trained weights, and Ray's weight sync set up.
+        self._push_weights(collector)
         self._reseed()
         bar = tqdm(total=total, initial=self.frames, unit="frame", disable=not cfg.logger.progress_bar, dynamic_ncols=True)
         minibatch_size = cfg.collector.frames_per_batch // cfg.agent.ppo.minibatches
@@ -336,14 +374,13 @@ class Trainer:
                     self._fetch_worker_statistics(collector)  # the demonstrations are normalised as the batch is
                 torch.set_num_threads(cfg.collector.update_threads)
                 losses = ppo_update(
-                    self.loss, self.optimizer, batch, cfg.agent.ppo.epochs, minibatch_size, cfg.agent.ppo.max_grad_norm,
-                    auxiliary=self.bc_term,
+                    self.loss, self.optimizer, batch.to(self.device), cfg.agent.ppo.epochs, minibatch_size,
+                    cfg.agent.ppo.max_grad_norm, auxiliary=self.bc_term,
                 )
                 if self.bc_term is not None:
                     losses["bc_nll"] = self.bc_term.pop_nll()
                     losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)
-                if not self.in_process:
-                    collector.update_policy_weights_()
+                self._push_weights(collector)
                 torch.set_num_threads(1)  # the in-process env and the policy's forward pass: one thread each
                 update_seconds = time.perf_counter() - update_tick
                 self.frames += batch.numel()

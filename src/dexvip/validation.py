@@ -161,6 +161,8 @@ RUN_LIMITS: dict[str, Limit] = {
     "collector.worlds_per_worker": at_least(1),
     "collector.update_threads": at_least(1),
     "collector.physics_threads": at_least(1),
+    "collector.num_cpus": above(0),
+    "collector.memory_gb": optional(above(0)),
     "eval.episodes_per_object": at_least(1),
     "eval.success_window": at_least(1),
     "eval.perturbation_force": at_least(0),
@@ -406,6 +408,16 @@ def device_is_available(cfg) -> str | None:
     return f"device={cfg.device}: must be cpu or cuda[:<index>]"
 
 
+def ray_is_installed(cfg) -> str | None:
+    """``collector=ray`` runs its workers on Ray, an optional dependency."""
+    from dexvip.ray_collection import ray_installed
+    from dexvip.sim.world import choice_name
+
+    if choice_name(cfg.collector.backend) == "ray" and not ray_installed():
+        return 'collector.backend=ray: Ray is not installed here (pip install -e ".[cluster]")'
+    return None
+
+
 # ----- what each entry point checks -----------------------------------------------------------------------
 
 
@@ -416,8 +428,8 @@ def check_run_config(cfg) -> None:
 
 
 def check_training_config(cfg) -> None:
-    """``check_run_config`` and a device this machine has."""
-    check(cfg, RUN_LIMITS, (*RUN_RULES, device_is_available))
+    """``check_run_config``, a device this machine has and, for ``collector=ray``, Ray."""
+    check(cfg, RUN_LIMITS, (*RUN_RULES, device_is_available, ray_is_installed))
 
 
 def check_oracle_config(cfg) -> None:

@@ -92,8 +92,9 @@ def _video_settings(video_cfg: Any):
 def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
     """Evaluate a run at the end of training, under the noise it trained with, on ``episodes_per_object``
     episodes per object (in process, one batch of worlds per ``collector.worlds_per_worker``): the trainer's
-    in-memory actor with its env's normaliser statistics, or with ``eval.select_from`` > 1 the kept checkpoint
-    :func:`~dexvip.evaluation.selection.select_checkpoint` picks (its scores in ``eval/selection.json``).
+    in-memory actor (its CPU copy) with its env's normaliser statistics, or with ``eval.select_from`` > 1 the
+    kept checkpoint :func:`~dexvip.evaluation.selection.select_checkpoint` picks (its scores in
+    ``eval/selection.json``).
     Writes ``<run>/eval/``, prints the table and the summary line, and returns the overall metrics (None where
     undefined) with the speed."""
     from dexvip.evaluation.selection import select_checkpoint, selection_candidates
@@ -114,7 +115,7 @@ def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
     else:
         checkpoint, frames = trainer.checkpoint_path, int(trainer.frames)
         stats = observation_stats(trainer.env.transform.state_dict()) if cfg.collector.normalize_observations else None
-        policy = ActorPolicy(trainer.actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
+        policy = ActorPolicy(trainer.collection_actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
     protocol = evaluation_protocol(cfg, cfg.eval, stability=True)
     specs = episode_schedule(run_object_names(cfg), episodes_per_object)
     posture = PostureJudge(resolve_priors_path(cfg.priors.path), dict(cfg.reward.pose_weights))
