@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dexvip.errors import UserError
 from dexvip.evaluation.policies import WorldPolicy
-from dexvip.evaluation.posture import PostureJudge, resolve_priors_path
+from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import episode_schedule, evaluation_protocol, run_object_names
 from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
 from dexvip.evaluation.tables import report_evaluation, summary_line
@@ -61,12 +61,12 @@ def evaluate_oracle(cfg: DictConfig, oracle_params: dict, episodes_per_object: i
     names = run_object_names(world)
     specs = episode_schedule(names, episodes_per_object)
     protocol = evaluation_protocol(world, world.eval, stability=True)
-    posture = PostureJudge(resolve_priors_path(world.priors.path), dict(world.reward.pose_weights))
+    posture = PostureJudge.of_run(world)
     settings = WorldSettings(OmegaConf.to_container(world), None)
     evaluation = evaluate_episodes(settings, WorldPolicy(OracleFactory(oracle_params)), specs, protocol, posture,
                                    worlds, workers)
     run = {"policy": "oracle", "objects": list(names), "action_mode": action_mode_name(world.env),
-           "priors": resolve_priors_path(world.priors.path), "episodes_per_object": episodes_per_object}
+           "priors": posture.priors_path, "episodes_per_object": episodes_per_object}
     write_evaluation(out_dir, evaluation, run)
     report_evaluation(evaluation, out_dir)
     return evaluation

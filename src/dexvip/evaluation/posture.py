@@ -29,6 +29,12 @@ class PostureJudge:
     priors_path: str | None
     pose_weights: dict
 
+    @classmethod
+    def of_run(cls, cfg, priors_path: str | None = None) -> PostureJudge:
+        """The judge of a run's config: its priors file (``priors_path`` in its place if given) and its
+        ``reward.pose_weights``."""
+        return cls(resolve_priors_path(priors_path or cfg.priors.path), dict(cfg.reward.pose_weights))
+
     def __post_init__(self):
         self._reward = None
         self._warned: set[str] = set()

@@ -62,7 +62,7 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     names = run_object_names(cfg)
     video = _video_settings(ecfg.video)
     specs = episode_schedule(names, n, list(ecfg.only_objects), ecfg.video.episodes_per_object if video else 0)
-    posture = PostureJudge(resolve_priors_path(ecfg.priors_file or cfg.priors.path), dict(cfg.reward.pose_weights))
+    posture = PostureJudge.of_run(cfg, ecfg.priors_file)
     out = Path(out_dir) if out_dir else default_out_dir(checkpoint)
     workers = ecfg.workers if ecfg.workers is not None else int(eval_cfg.workers)
     settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
@@ -118,7 +118,7 @@ def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
         policy = ActorPolicy(trainer.collection_actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size)
     protocol = evaluation_protocol(cfg, cfg.eval, stability=True)
     specs = episode_schedule(run_object_names(cfg), episodes_per_object)
-    posture = PostureJudge(resolve_priors_path(cfg.priors.path), dict(cfg.reward.pose_weights))
+    posture = PostureJudge.of_run(cfg)
     settings = WorldSettings(OmegaConf.to_container(evaluation_world_config(cfg)), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, int(cfg.collector.worlds_per_worker),
                                    1, int(cfg.seed))

@@ -12,7 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dexvip.checkpoint import kept_snapshots
 from dexvip.evaluation.policies import load_policy
-from dexvip.evaluation.posture import PostureJudge, resolve_priors_path
+from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import episode_schedule, evaluation_protocol, run_object_names
 from dexvip.evaluation.rollout import evaluate_episodes
 from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config
@@ -35,7 +35,7 @@ def validation_success(cfg: DictConfig, checkpoint: Path) -> dict:
     _, policy, stats, state = load_policy(checkpoint, cfg.obs.name)
     specs = episode_schedule(run_object_names(cfg), int(cfg.eval.selection_episodes_per_object), held_out=True)
     protocol = evaluation_protocol(cfg, cfg.eval, stability=False)
-    posture = PostureJudge(resolve_priors_path(cfg.priors.path), dict(cfg.reward.pose_weights))
+    posture = PostureJudge.of_run(cfg)
     settings = WorldSettings(OmegaConf.to_container(evaluation_world_config(cfg)), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, int(cfg.collector.worlds_per_worker),
                                    1, derived_seed(int(cfg.seed), 0, SELECTION_SEED_OFFSET))
