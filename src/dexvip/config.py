@@ -82,6 +82,10 @@ class ObsConfig:
     name: str = MISSING
     visual: bool = MISSING
     image_size: int = MISSING
+    # The affordance points the episode tracks (and the map splats, and R_aff measures): the object's own
+    # (ground_truth) or sampled from the affordance model's mask of the first frame (predicted, visual only).
+    affordance: str = "ground_truth"
+    affordance_model: Optional[str] = None  # the model file of ``predicted`` (python -m dexvip.affordance train)
 
 
 @dataclasses.dataclass

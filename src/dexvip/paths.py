@@ -24,6 +24,18 @@ def assets_dir() -> Path:
     return Path(override).expanduser() if override else repo_root() / "assets"
 
 
+def resolve_in_repo(path: str | None) -> str | None:
+    """``path`` as given if it is absolute or exists, else relative to the repository (default paths in
+    ``conf/`` are relative to it, so a run started elsewhere still finds them)."""
+    if path is None:
+        return None
+    candidate = Path(path).expanduser()
+    if candidate.is_absolute() or candidate.exists():
+        return str(candidate)
+    in_repo = repo_root() / candidate
+    return str(in_repo if in_repo.exists() else candidate)
+
+
 def conf_dir() -> Path:
     """Hydra config groups: ``<repo>/conf``."""
     return repo_root() / "conf"

@@ -363,12 +363,11 @@ def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None
 def _load_priors(path: str | None):
     if path is None:
         return None
-    from dexvip.evaluation.posture import resolve_priors_path
 
     try:
         from dexvip.priors import load_priors
 
-        return load_priors(resolve_priors_path(path))
+        return load_priors(paths.resolve_in_repo(path))
     except (ImportError, OSError, ValueError) as error:
         log.warning("priors unavailable for the TSNE (%s)", str(error).splitlines()[0])
         return None

@@ -534,6 +534,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "objects": [asset.name for asset in load_assets(cfg.objects)],
         "action_mode": action_mode_name(cfg.env),
         "obs": cfg.obs.name,
+        "affordance": cfg.obs.affordance,
         "noise": cfg.noise.name,
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
@@ -552,8 +553,8 @@ def log_run_header(run: dict) -> None:
              weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
     ramp = run["noise_ramp_frames"]
     noise = run["noise"] + (f" (rising from 0 over frames {ramp[0]}-{ramp[1]})" if ramp and run["noise"] != "none" else "")
-    log.info("world: objects %s; action_mode=%s obs=%s noise=%s critic_inputs=%s", ", ".join(run["objects"]),
-             run["action_mode"], run["obs"], noise, run["critic_inputs"])
+    log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
+             ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")

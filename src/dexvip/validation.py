@@ -18,6 +18,7 @@ import dataclasses
 import math
 import types
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from dexvip.errors import UserError
@@ -122,6 +123,7 @@ RUN_LIMITS: dict[str, Limit] = {
     "env.physics.impratio": above(0),
     "env.physics.noslip_iterations": at_least(0),
     "obs.image_size": at_least(1),
+    "obs.affordance": one_of("ground_truth", "predicted"),
     "noise.proprio_std": at_least(0),
     "noise.action_std": at_least(0),
     "noise.pixel_amplitude": within(0, 255),
@@ -378,6 +380,21 @@ def pose_weights_are_levels(cfg) -> str | None:
     return None
 
 
+def predicted_affordance_has_a_model(cfg) -> str | None:
+    """``obs.affordance=predicted`` predicts from the egocentric frame, with a model file that exists."""
+    if cfg.obs.affordance != "predicted":
+        return None
+    if not cfg.obs.visual:
+        return f"obs.affordance=predicted: obs={cfg.obs.name} has no camera (use obs=visual)"
+    from dexvip.paths import resolve_in_repo
+
+    path = resolve_in_repo(cfg.obs.affordance_model)
+    if path is None or not Path(path).is_file():
+        return (f"obs.affordance_model={cfg.obs.affordance_model}: no such file "
+                "(python -m dexvip.affordance train writes one)")
+    return None
+
+
 RUN_RULES: tuple[Rule, ...] = (
     batch_fills_every_world,
     minibatches_divide_the_batch,
@@ -390,6 +407,7 @@ RUN_RULES: tuple[Rule, ...] = (
     after_training_stability,
     selection_has_checkpoints,
     pose_weights_are_levels,
+    predicted_affordance_has_a_model,
 )
 
 

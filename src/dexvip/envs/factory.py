@@ -40,6 +40,17 @@ def make_reward(cfg, object_names) -> RewardFunction:
     return make_reward_function(cfg.reward, target_pose)
 
 
+def affordance_predictor(obs_cfg):
+    """The world's affordance predictor under ``obs.affordance=predicted`` (the model of
+    ``obs.affordance_model``), else None (the objects' own affordance points)."""
+    if obs_cfg.affordance != "predicted":
+        return None
+    from dexvip.affordance.predictor import predictor_from_file
+    from dexvip.paths import resolve_in_repo
+
+    return predictor_from_file(resolve_in_repo(obs_cfg.affordance_model))
+
+
 def make_base_env(
     cfg,
     worlds: int,
@@ -52,7 +63,8 @@ def make_base_env(
     ``physics_threads`` threads."""
     torch.set_num_threads(1)
     assets = load_assets(cfg.objects, object_scale)
-    composer_envs = [make_world(cfg.env, cfg.obs, assets, None, object_mass) for _ in range(worlds)]
+    predictor = affordance_predictor(cfg.obs)
+    composer_envs = [make_world(cfg.env, cfg.obs, assets, None, object_mass, predictor) for _ in range(worlds)]
     env = GraspEnv(composer_envs, make_reward(cfg, [a.name for a in assets]), physics_threads=physics_threads)
     if seed is not None:
         env.set_seed(seed)

@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +32,7 @@ class PostureJudge:
     def of_run(cls, cfg, priors_path: str | None = None) -> PostureJudge:
         """The judge of a run's config: its priors file (``priors_path`` in its place if given) and its
         ``reward.pose_weights``."""
-        return cls(resolve_priors_path(priors_path or cfg.priors.path), dict(cfg.reward.pose_weights))
+        return cls(paths.resolve_in_repo(priors_path or cfg.priors.path), dict(cfg.reward.pose_weights))
 
     def __post_init__(self):
         self._reward = None
@@ -80,14 +79,3 @@ class PostureJudge:
 
     def __setstate__(self, state):
         self.__init__(**state)
-
-
-def resolve_priors_path(path: str | None) -> str | None:
-    """``path`` as given if it exists, else relative to the repository (the default path is relative)."""
-    if path is None:
-        return None
-    candidate = Path(path).expanduser()
-    if candidate.is_absolute() or candidate.exists():
-        return str(candidate)
-    in_repo = paths.repo_root() / candidate
-    return str(in_repo if in_repo.exists() else candidate)

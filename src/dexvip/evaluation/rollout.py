@@ -98,10 +98,11 @@ def run_batch(
             reward[:, t] = total - previous_total
             previous_total = total
             if t == end - 1:
-                # Ground truth from the simulator: the observations may carry tracking and sensor noise.
+                # Ground truth from the simulator: the observations may carry tracking and sensor noise, and
+                # under obs.affordance=predicted the tracked points are the model's, not the object's.
                 for i, world in enumerate(worlds):
                     if not diverged[i, :end].any():
-                        final_dist[i] = world.task.quantities.hand_aff_dist
+                        final_dist[i] = world.task.quantities.true_hand_aff_dist
                         final_joints[i] = world.task.quantities.joint_pos
             for i in recorded:
                 if t % video.every == 0:

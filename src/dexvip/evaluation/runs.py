@@ -14,9 +14,10 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from dexvip import paths
 from dexvip.evaluation.config import EvaluateConfig
 from dexvip.evaluation.policies import ActorPolicy, load_policy
-from dexvip.evaluation.posture import PostureJudge, resolve_priors_path
+from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import EvaluationError, episode_schedule, evaluation_protocol, run_object_names
 from dexvip.evaluation.robustness import evaluate_robustness
 from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
@@ -39,7 +40,7 @@ def run_description(cfg: DictConfig, noise_name: str, checkpoint: str | None, fr
         "seed": int(cfg.seed),
         "frames": frames,
         "objects": list(run_object_names(cfg)),
-        "priors": resolve_priors_path(cfg.priors.path),
+        "priors": paths.resolve_in_repo(cfg.priors.path),
     }
 
 

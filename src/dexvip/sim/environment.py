@@ -253,6 +253,7 @@ def make_composer_env(
     table_friction: tuple[float, float, float],
     solver: ContactSolver,
     seed: int | None,
+    affordance_predictor=None,
 ) -> composer.Environment:
     """A ``composer.Environment`` of ``GraspTask`` that never recompiles its MJCF at reset.
 
@@ -267,6 +268,7 @@ def make_composer_env(
         camera=camera,
         table_friction=table_friction,
         solver=solver,
+        affordance_predictor=affordance_predictor,
     )
     return GraspEnvironment(
         task,

@@ -12,7 +12,7 @@ the active object, table = its top and rim).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from dm_control import composer
@@ -22,6 +22,7 @@ from scipy.spatial.distance import cdist
 from dexvip.errors import UserError
 from dexvip.sim.arena import RIM_THICKNESS, TABLE_HALF_WIDTH, ContactSolver, TableArena
 from dexvip.sim.hand import AdroitHand, EgocentricCameraSpec, HandPhysics
+from dexvip.sim.objects.asset import NUM_AFFORDANCE_POINTS, farthest_point_sampling
 from dexvip.sim.props import ObjectPhysics, ObjectSet
 from dexvip.sim.vision import EgocentricVision
 
@@ -97,8 +98,9 @@ class StepQuantities:
     touch: np.ndarray  # (21,) bool
     touch_fraction: float
     hand_points: np.ndarray  # (10, 3)
-    aff_points: np.ndarray  # (20, 3)
-    hand_aff_dist: np.ndarray  # (10, 20)
+    aff_points: np.ndarray  # (20, 3) world, m: the tracked affordance points (predicted ones under a predictor)
+    hand_aff_dist: np.ndarray  # (10, 20) m, hand points to the tracked affordance points
+    true_hand_aff_dist: np.ndarray  # (10, 20) m, to the object's own affordance points (the metrics')
     object_pos: np.ndarray  # (3,) object frame origin
     object_quat: np.ndarray  # (4,) w x y z
     object_com: np.ndarray  # (3,)
@@ -131,8 +133,15 @@ class GraspTask(composer.Task):
         camera: EgocentricCameraSpec,
         table_friction: tuple[float, float, float],
         solver: ContactSolver,
+        affordance_predictor: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     ):
+        """``affordance_predictor`` (visual worlds): maps the first frame's RGB (3, H, W) uint8 and depth
+        (1, H, W) m to a binary affordance mask (H, W); the episode then tracks 20 points sampled from the
+        mask's back-projection instead of the object's own affordance points (paper, Supp. F)."""
         self._config = config
+        if affordance_predictor is not None and not config.visual:
+            raise ValueError("an affordance predictor needs a visual world (its input is the egocentric frame)")
+        self._affordance_predictor = affordance_predictor
         for asset in assets:
             check_fits_on_table(asset, config.object_position)
         self._arena = TableArena(table_friction=table_friction)
@@ -275,6 +284,23 @@ class GraspTask(composer.Task):
         self._start_com_height = float(physics.data.xipos[self._object_body_id, 2])
         self._check_initial_state(physics)
         self._update_quantities(physics)
+        if self._affordance_predictor is not None:
+            self._aff_local = self._predicted_affordance_points(physics)
+            self._update_quantities(physics)
+
+    def _predicted_affordance_points(self, physics) -> np.ndarray:
+        """20 points (object frame, m) farthest-point sampled from the back-projection of the predicted mask of
+        the frame just rendered (the reset's) through its depth."""
+        vision = self._vision
+        mask = np.asarray(self._affordance_predictor(vision.rgb, vision.depth), bool)
+        rows, cols = np.nonzero(mask)
+        if not len(rows):
+            raise ValueError("the affordance predictor returned an empty mask (it must mark at least one pixel)")
+        world = vision.back_project(physics, rows, cols, vision.depth[0, rows, cols])
+        local = (world - self._mj_object_xpos) @ self._mj_object_xmat
+        # Fewer distinct points than 20 (a mask of few pixels) repeat; the tracked array keeps its shape.
+        chosen = farthest_point_sampling(local, NUM_AFFORDANCE_POINTS)
+        return local[np.resize(chosen, NUM_AFFORDANCE_POINTS)]
 
     def _check_initial_state(self, physics):
         contact = physics.data.contact
@@ -339,6 +365,11 @@ class GraspTask(composer.Task):
 
     # ----- quantities ---------------------------------------------------------------------------------
     @property
+    def vision(self) -> EgocentricVision | None:
+        """The egocentric camera's renderer (``obs.visual`` worlds), else None."""
+        return self._vision
+
+    @property
     def quantities(self) -> StepQuantities:
         return self._quantities
 
@@ -390,7 +421,7 @@ class GraspTask(composer.Task):
 
     def _cache_active_object(self) -> None:
         self._object_name = self._objects.active_asset.name
-        self._aff_local = self._objects.affordance_points_local()
+        self._true_aff_local = self._aff_local = self._objects.affordance_points_local()
 
     def _update_quantities(self, physics) -> None:
         hand_object, object_table, hand_table = (self._mj_sensordata[self._contact_adr] > 0.0).tolist()
@@ -399,6 +430,7 @@ class GraspTask(composer.Task):
         xpos = self._mj_object_xpos.copy()
         aff_points = self._aff_local @ self._mj_object_xmat.T + xpos
         hand_points = self._mj_site_xpos[self._hand_point_ids]
+        hand_aff_dist = cdist(hand_points, aff_points)
         com = self._mj_object_com.copy()
         self._quantities = StepQuantities(
             object_name=self._object_name,
@@ -411,7 +443,11 @@ class GraspTask(composer.Task):
             touch_fraction=float(np.count_nonzero(touch)) / touch.size,
             hand_points=hand_points,
             aff_points=aff_points,
-            hand_aff_dist=cdist(hand_points, aff_points),
+            hand_aff_dist=hand_aff_dist,
+            true_hand_aff_dist=(
+                hand_aff_dist if self._aff_local is self._true_aff_local
+                else cdist(hand_points, self._true_aff_local @ self._mj_object_xmat.T + xpos)
+            ),
             object_pos=xpos,
             object_quat=self._mj_object_xquat.copy(),
             object_com=com,

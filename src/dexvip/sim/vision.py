@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 
 # Geom groups drawn: 0 = table, floor and active object, 4 = the hand's collision geoms.
-_DRAWN_GROUPS = (0, 4)
+_SCENE_GROUP = 0
+_DRAWN_GROUPS = (_SCENE_GROUP, 4)
 
 
 class EgocentricVision:
@@ -74,6 +75,27 @@ class EgocentricVision:
         self.depth = depth[None].astype(np.float32)
         self.affordance_map = self._splat(physics, aff_points)
 
+    def region_mask(self, physics, geom_ids: np.ndarray) -> np.ndarray:
+        """(1, H, W) float32 in {0, 1}: the pixels of the current view whose nearest surface other than the
+        hand's is one of ``geom_ids`` (MuJoCo geom ids), by dm_control's segmentation render of the same camera
+        with the hand hidden: the hand's geoms are drawn translucent, so the RGB image shows what lies behind
+        them, and the mask does too."""
+        segmentation = physics.render(self._size, self._size, camera_id=self._camera_id, segmentation=True,
+                                      scene_option=self.scene_without_hand())
+        is_geom = segmentation[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
+        return (is_geom & np.isin(segmentation[..., 0], geom_ids))[None].astype(np.float32)
+
+    @staticmethod
+    def scene_without_hand():
+        """dm_control scene options drawing the table, the floor and the active object only."""
+        from dm_control.mujoco.wrapper.core import MjvOption
+
+        option = MjvOption()
+        option.geomgroup[:] = 0
+        option.geomgroup[_SCENE_GROUP] = 1
+        option.sitegroup[:] = 0
+        return option
+
     def project(self, physics, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pixel rows, columns and a visibility mask of world points ((N, 3), m) in the hand camera."""
         position = physics.data.cam_xpos[self._camera_id]
@@ -85,6 +107,16 @@ class EgocentricVision:
         rows = 0.5 * self._size - self._focal * local[:, 1] / safe
         visible = (ahead > 1e-6) & (cols >= 0) & (cols < self._size) & (rows >= 0) & (rows < self._size)
         return rows.astype(int), cols.astype(int), visible
+
+    def back_project(self, physics, rows: np.ndarray, cols: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """World points (N, 3), m, seen at pixel centres (``rows``, ``cols``) at ``depth`` (N,) metres along
+        the camera's axis: the inverse of ``project``."""
+        position = physics.data.cam_xpos[self._camera_id]
+        rotation = physics.data.cam_xmat[self._camera_id].reshape(3, 3)
+        x = (np.asarray(cols) + 0.5 - 0.5 * self._size) * depth / self._focal
+        y = (0.5 * self._size - (np.asarray(rows) + 0.5)) * depth / self._focal
+        local = np.stack([x, y, -np.asarray(depth, np.float64)], axis=-1)
+        return position + local @ rotation.T
 
     def _splat(self, physics, points: np.ndarray) -> np.ndarray:
         image = np.zeros((1, self._size, self._size), np.float32)

@@ -76,8 +76,10 @@ def task_config(env_cfg, obs_cfg) -> TaskConfig:
     )
 
 
-def make_world(env_cfg, obs_cfg, assets: Sequence, seed: int | None, object_mass: float | None = None):
-    """The composer environment of the grasping task (``dexvip.sim``), no TorchRL."""
+def make_world(env_cfg, obs_cfg, assets: Sequence, seed: int | None, object_mass: float | None = None,
+               affordance_predictor=None):
+    """The composer environment of the grasping task (``dexvip.sim``), no TorchRL; ``affordance_predictor``
+    as ``GraspTask`` takes it (None: the objects' own affordance points)."""
     physics = env_cfg.physics
     friction = tuple(physics.friction)
     return make_composer_env(
@@ -98,4 +100,5 @@ def make_world(env_cfg, obs_cfg, assets: Sequence, seed: int | None, object_mass
             noslip_iterations=physics.noslip_iterations,
         ),
         seed=seed,
+        affordance_predictor=affordance_predictor,
     )

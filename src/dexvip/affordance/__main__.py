@@ -1,0 +1,205 @@
+"""``python -m dexvip.affordance generate|train|evaluate [hydra overrides]`` on ``conf/affordance.yaml``.
+
+generate  render the dataset to ``dataset.path``
+train     train the network on every object at the training yaws, write ``train.checkpoint``
+evaluate  IoU of ``train.checkpoint`` at the held-out yaws, and, per object, of the fold model that never saw
+          the object; writes ``<out_dir>/results.json`` and ``<out_dir>/README.md``. Last line:
+          ``affordance iou_unseen_yaws=<x> iou_unseen_objects=<x>``
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+from omegaconf import MISSING, OmegaConf
+
+from dexvip import config, paths
+from dexvip.errors import UserError
+
+COMMANDS = ("generate", "train", "evaluate")
+
+
+@dataclasses.dataclass
+class DatasetConfig:
+    path: str = MISSING
+    yaws_per_object: int = MISSING
+    light_scales: list[float] = MISSING
+    hand_jitter: float = MISSING
+
+
+@dataclasses.dataclass
+class ModelConfig:
+    channels: list[int] = MISSING
+    max_depth: float = MISSING
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    epochs: int = MISSING
+    batch_size: int = MISSING
+    lr: float = MISSING
+    max_pos_weight: float = MISSING
+    held_out_yaw_every: int = MISSING
+    folds: int = MISSING
+    threads: int = MISSING
+    checkpoint: str = MISSING
+
+
+@dataclasses.dataclass
+class AffordanceRunConfig:
+    """Schema of ``conf/affordance.yaml``: the world (env, obs, objects groups), the dataset, the network and
+    its training."""
+
+    env: config.EnvConfig = dataclasses.field(default_factory=config.EnvConfig)
+    obs: config.ObsConfig = dataclasses.field(default_factory=config.ObsConfig)
+    objects: config.ObjectsConfig = dataclasses.field(default_factory=config.ObjectsConfig)
+    dataset: DatasetConfig = dataclasses.field(default_factory=DatasetConfig)
+    model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
+    train: TrainConfig = dataclasses.field(default_factory=TrainConfig)
+    seed: int = 0
+    out_dir: str = MISSING
+
+
+def check(cfg) -> None:
+    """One-line errors for values out of range."""
+    levels = len(cfg.model.channels)
+    rules = [
+        (cfg.dataset.yaws_per_object >= 1, "dataset.yaws_per_object", "must be >= 1"),
+        (len(cfg.dataset.light_scales) >= 1 and min(cfg.dataset.light_scales) > 0, "dataset.light_scales",
+         "must be a non-empty list of positive factors"),
+        (0.0 <= cfg.dataset.hand_jitter <= 0.5, "dataset.hand_jitter", "must be in [0, 0.5]"),
+        (levels >= 1 and min(cfg.model.channels) >= 1, "model.channels", "must be a non-empty list of widths >= 1"),
+        (cfg.obs.image_size % 2 ** (levels - 1) == 0, "obs.image_size",
+         f"must be divisible by 2 ** (len(model.channels) - 1) = {2 ** (levels - 1)}"),
+        (cfg.model.max_depth > 0, "model.max_depth", "must be > 0"),
+        (cfg.train.epochs >= 1, "train.epochs", "must be >= 1"),
+        (cfg.train.batch_size >= 1, "train.batch_size", "must be >= 1"),
+        (cfg.train.lr > 0, "train.lr", "must be > 0"),
+        (cfg.train.max_pos_weight >= 1, "train.max_pos_weight", "must be >= 1"),
+        (cfg.train.held_out_yaw_every >= 2, "train.held_out_yaw_every", "must be >= 2"),
+        (cfg.train.folds >= 2, "train.folds", "must be >= 2"),
+        (cfg.train.threads >= 1, "train.threads", "must be >= 1"),
+    ]
+    for ok, key, rule in rules:
+        if not ok:
+            raise UserError(f"{key}={OmegaConf.select(cfg, key)}: {rule}")
+    if not cfg.obs.visual:
+        raise UserError(f"obs={cfg.obs.name}: the affordance model needs a visual world (obs=visual)")
+
+
+def train_settings(cfg):
+    from dexvip.affordance.training import TrainSettings
+
+    t = cfg.train
+    return TrainSettings(int(t.epochs), int(t.batch_size), float(t.lr), float(t.max_pos_weight))
+
+
+def generate(cfg) -> None:
+    from dexvip.affordance.dataset import DatasetSettings, generate, save_dataset, settings_dict
+
+    d = cfg.dataset
+    settings = DatasetSettings(int(d.yaws_per_object), tuple(float(s) for s in d.light_scales), float(d.hand_jitter))
+    start = time.perf_counter()
+    arrays = generate(cfg.env, cfg.obs, cfg.objects, settings, int(cfg.seed))
+    generation = {"settings": settings_dict(settings), "seed": int(cfg.seed), "image_size": int(cfg.obs.image_size),
+                  "objects": OmegaConf.to_container(cfg.objects, enum_to_str=True),
+                  "env": OmegaConf.to_container(cfg.env, enum_to_str=True)}
+    save_dataset(Path(d.path), arrays, generation)
+    share = 100.0 * arrays["mask"].mean()
+    print(f"{len(arrays['rgb'])} frames of {len(arrays['object_names'])} objects in "
+          f"{time.perf_counter() - start:.0f} s -> {d.path} (affordance pixels {share:.1f}%)")
+
+
+def train(cfg) -> None:
+    import torch
+
+    from dexvip.affordance.dataset import load_dataset
+    from dexvip.affordance.model import save_model
+    from dexvip.affordance.training import train_model, training_indices
+
+    torch.set_num_threads(int(cfg.train.threads))
+    arrays, meta = load_dataset(cfg.dataset.path)
+    indices = training_indices(arrays, int(cfg.train.held_out_yaw_every))
+    model, losses = train_model(arrays, indices, list(cfg.model.channels), float(cfg.model.max_depth),
+                                train_settings(cfg), int(cfg.seed), log=print)
+    metadata = {"dataset": str(cfg.dataset.path), "dataset_config": meta["config"], "samples": len(indices),
+                "train": OmegaConf.to_container(cfg.train), "seed": int(cfg.seed), "losses": losses,
+                "code_version": paths.code_version()}
+    save_model(model, cfg.train.checkpoint, metadata)
+    print(f"trained on {len(indices)} frames -> {cfg.train.checkpoint}")
+
+
+def evaluate(cfg) -> None:
+    import torch
+
+    from dexvip.affordance.dataset import load_dataset
+    from dexvip.affordance.model import load_model
+    from dexvip.affordance.training import (
+        mean,
+        object_folds,
+        per_object_iou,
+        predict,
+        train_model,
+        training_indices,
+        unseen_yaw_indices,
+    )
+
+    torch.set_num_threads(int(cfg.train.threads))
+    model, _ = load_model(cfg.train.checkpoint)
+    arrays, _ = load_dataset(cfg.dataset.path)
+    every = int(cfg.train.held_out_yaw_every)
+    unseen = unseen_yaw_indices(arrays, every)
+    unseen_yaws = per_object_iou(arrays, unseen, predict(model, arrays["rgb"][unseen], arrays["depth"][unseen]))
+    unseen_objects: dict[str, float] = {}
+    for fold, held_out in enumerate(object_folds(arrays, int(cfg.train.folds))):
+        print(f"fold {fold + 1}/{cfg.train.folds}: held out " + ", ".join(str(arrays["object_names"][i]) for i in held_out))
+        fold_model, _ = train_model(arrays, training_indices(arrays, every, held_out), list(cfg.model.channels),
+                                    float(cfg.model.max_depth), train_settings(cfg), int(cfg.seed))
+        rows = [i for i in range(len(arrays["object_index"])) if arrays["object_index"][i] in held_out]
+        unseen_objects.update(per_object_iou(arrays, rows, predict(fold_model, arrays["rgb"][rows], arrays["depth"][rows])))
+    results = {"checkpoint": str(cfg.train.checkpoint), "dataset": str(cfg.dataset.path), "code_version": paths.code_version(),
+               "iou_unseen_yaws": unseen_yaws, "iou_unseen_objects": unseen_objects,
+               "mean_iou_unseen_yaws": mean(unseen_yaws), "mean_iou_unseen_objects": mean(unseen_objects)}
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    (out / "README.md").write_text(report(results, cfg))
+    print(f"affordance iou_unseen_yaws={results['mean_iou_unseen_yaws']:.1f} "
+          f"iou_unseen_objects={results['mean_iou_unseen_objects']:.1f}")
+
+
+def report(results: dict, cfg) -> str:
+    lines = ["# Affordance model: IoU (%) of the predicted masks", "",
+             f"`python -m dexvip.affordance evaluate` on `{results['dataset']}`, checkpoint `{results['checkpoint']}`; "
+             f"unseen yaws: yaw indices divisible by {cfg.train.held_out_yaw_every} (never trained on); unseen "
+             f"objects: each object scored by the model of the {cfg.train.folds} object folds that did not train on it "
+             f"(IoU pooled over the object's frames at probability 0.5). Code version {results['code_version']}.",
+             "", "| object | unseen yaws | unseen object |", "|---|---|---|"]
+    names = sorted(set(results["iou_unseen_yaws"]) | set(results["iou_unseen_objects"]))
+    cell = lambda table, name: f"{table[name]:.1f}" if name in table else "n/a"  # noqa: E731
+    for name in names:
+        lines.append(f"| {name} | {cell(results['iou_unseen_yaws'], name)} | {cell(results['iou_unseen_objects'], name)} |")
+    lines.append(f"| **mean** | {results['mean_iou_unseen_yaws']:.1f} | {results['mean_iou_unseen_objects']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    from dexvip.cli import run_hydra
+
+    if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
+        raise SystemExit(f"usage: python -m dexvip.affordance {'|'.join(COMMANDS)} [overrides]")
+    command = {"generate": generate, "train": train, "evaluate": evaluate}[sys.argv.pop(1)]
+
+    def run(cfg) -> None:
+        check(cfg)
+        command(cfg)
+
+    run_hydra("affordance", run, {"affordance_schema": AffordanceRunConfig})
+
+
+if __name__ == "__main__":
+    main()
