@@ -107,6 +107,7 @@ def test_iou_is_pooled_over_an_objects_samples():
 
 @pytest.mark.parametrize("args, message", [
     (["train", "dataset.path=/nonexistent/d.npz"], "affordance dataset not found: /nonexistent/d.npz"),
+    (["train", "dataset.path=torn.npz"], "affordance dataset torn.npz is unreadable (BadZipFile)"),
     (["evaluate", "train.checkpoint=/nonexistent/m.pt"], "affordance model not found: /nonexistent/m.pt"),
     (["generate", "obs=state"], "obs=state: the affordance model needs a visual world"),
     (["train", "model.channels=[8,16,32,64]", "obs.image_size=36"], "obs.image_size=36: must be divisible by"),
@@ -114,6 +115,7 @@ def test_iou_is_pooled_over_an_objects_samples():
     (["fit"], "usage: python -m dexvip.affordance generate|train|evaluate"),
 ])
 def test_bad_input_is_one_line(args, message, tmp_path):
+    (tmp_path / "torn.npz").write_bytes(b"PK\x03\x04 not a whole zip file")
     done = subprocess.run([sys.executable, "-m", "dexvip.affordance", *args], capture_output=True, text=True,
                           cwd=tmp_path, timeout=120)
     assert done.returncode != 0

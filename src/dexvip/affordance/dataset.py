@@ -117,8 +117,8 @@ def load_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
         meta = json.loads(str(arrays.pop("meta")))
-    except (OSError, ValueError, KeyError) as error:
-        raise AffordanceDataError(f"affordance dataset {path} is unreadable: {error}") from None
+    except Exception as error:  # numpy raises several types for a torn or foreign file
+        raise AffordanceDataError(f"affordance dataset {path} is unreadable ({type(error).__name__})") from None
     if meta.get("version") != DATASET_VERSION:
         raise AffordanceDataError(
             f"affordance dataset {path} has version {meta.get('version')}, this dexvip reads {DATASET_VERSION}: "
