@@ -37,6 +37,7 @@ def quantities(**changes) -> StepQuantities:
     base.update(changes)
     # As the world computes them: the pairwise hand–affordance distances of these points.
     base.setdefault("hand_aff_dist", np.linalg.norm(base["hand_points"][:, None] - base["aff_points"], axis=-1))
+    base.setdefault("true_hand_aff_dist", base["hand_aff_dist"])
     return StepQuantities(**base)
 
 
