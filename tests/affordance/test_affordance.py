@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -13,6 +14,7 @@ from scipy.ndimage import binary_dilation
 from dexvip import paths
 from dexvip.affordance.__main__ import AffordanceRunConfig
 from dexvip.affordance.dataset import DatasetSettings, generate, load_dataset, save_dataset
+from dexvip.affordance.model import save_model
 from dexvip.affordance.training import TrainSettings, per_object_iou, predict, train_model, training_indices
 from dexvip.cli import register_schemas
 from tests.conftest import requires_render
@@ -112,7 +114,8 @@ def test_iou_is_pooled_over_an_objects_samples():
     (["generate", "obs=state"], "obs=state: the affordance model needs a visual world"),
     (["train", "model.channels=[8,16,32,64]", "obs.image_size=36"], "obs.image_size=36: must be divisible by"),
     (["train", "train.folds=1"], "train.folds=1: must be >= 2"),
-    (["fit"], "usage: python -m dexvip.affordance generate|train|evaluate"),
+    (["score", "train.checkpoint=/nonexistent/m.pt"], "affordance model not found: /nonexistent/m.pt"),
+    (["fit"], "usage: python -m dexvip.affordance generate|train|evaluate|score"),
 ])
 def test_bad_input_is_one_line(args, message, tmp_path):
     (tmp_path / "torn.npz").write_bytes(b"PK\x03\x04 not a whole zip file")
@@ -120,3 +123,19 @@ def test_bad_input_is_one_line(args, message, tmp_path):
                           cwd=tmp_path, timeout=120)
     assert done.returncode != 0
     assert message in done.stderr and "Traceback" not in done.stderr, done.stderr
+
+
+@requires_render
+def test_score_writes_per_object_iou_of_a_model_on_a_dataset(tmp_path):
+    arrays = tiny_dataset(0, 2)
+    save_dataset(tmp_path / "d.npz", arrays, {})
+    model, _ = train_model(arrays, np.arange(len(arrays["rgb"])), [4, 8], 2.0, TrainSettings(2, 4, 0.01, 20.0), seed=0)
+    save_model(model, tmp_path / "m.pt", {})
+    done = subprocess.run([sys.executable, "-m", "dexvip.affordance", "score", f"dataset.path={tmp_path / 'd.npz'}",
+                           f"train.checkpoint={tmp_path / 'm.pt'}", f"out_dir={tmp_path / 'out'}"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert done.returncode == 0, done.stderr
+    results = json.loads((tmp_path / "out" / "score.json").read_text())
+    expected = per_object_iou(arrays, np.arange(4), predict(model, arrays["rgb"], arrays["depth"]))
+    assert results["frames"] == 4 and results["iou"] == pytest.approx(expected)
+    assert done.stdout.strip().splitlines()[-1] == f"affordance iou={results['mean_iou']:.1f}"

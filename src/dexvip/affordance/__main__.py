@@ -1,10 +1,13 @@
-"""``python -m dexvip.affordance generate|train|evaluate [hydra overrides]`` on ``conf/affordance.yaml``.
+"""``python -m dexvip.affordance generate|train|evaluate|score [hydra overrides]`` on ``conf/affordance.yaml``.
 
 generate  render the dataset to ``dataset.path``
 train     train the network on every object at the training yaws, write ``train.checkpoint``
 evaluate  IoU of ``train.checkpoint`` at the held-out yaws, and, per object, of the fold model that never saw
           the object; writes ``<out_dir>/results.json`` and ``<out_dir>/README.md``. Last line:
           ``affordance iou_unseen_yaws=<x> iou_unseen_objects=<x>``
+score     IoU of ``train.checkpoint`` on every frame of ``dataset.path`` (e.g. a dataset of objects it was not
+          trained on); writes ``<out_dir>/score.json`` and ``<out_dir>/README.md``. Last line:
+          ``affordance iou=<x>``
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from omegaconf import MISSING, OmegaConf
 from dexvip import config, paths
 from dexvip.errors import UserError
 
-COMMANDS = ("generate", "train", "evaluate")
+COMMANDS = ("generate", "train", "evaluate", "score")
 
 
 @dataclasses.dataclass
@@ -172,6 +175,34 @@ def evaluate(cfg) -> None:
           f"iou_unseen_objects={results['mean_iou_unseen_objects']:.1f}")
 
 
+def score(cfg) -> None:
+    import numpy as np
+    import torch
+
+    from dexvip.affordance.dataset import load_dataset
+    from dexvip.affordance.model import load_model
+    from dexvip.affordance.training import mean, per_object_iou, predict
+
+    torch.set_num_threads(int(cfg.train.threads))
+    model, _ = load_model(cfg.train.checkpoint)
+    arrays, meta = load_dataset(cfg.dataset.path)
+    rows = np.arange(len(arrays["rgb"]))
+    scores = per_object_iou(arrays, rows, predict(model, arrays["rgb"], arrays["depth"]))
+    results = {"checkpoint": str(cfg.train.checkpoint), "dataset": str(cfg.dataset.path),
+               "code_version": paths.code_version(), "frames": len(rows), "iou": scores, "mean_iou": mean(scores)}
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "score.json").write_text(json.dumps(results, indent=2))
+    lines = ["# Affordance model: IoU (%) on every frame of a dataset", "",
+             f"`python -m dexvip.affordance score` of `{results['checkpoint']}` on `{results['dataset']}` "
+             f"({len(rows)} frames; IoU pooled over each object's frames at probability 0.5). "
+             f"Code version {results['code_version']}.", "", "| object | IoU |", "|---|---|",
+             *(f"| {name} | {value:.1f} |" for name, value in sorted(scores.items())),
+             f"| **mean** | {results['mean_iou']:.1f} |"]
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+    print(f"affordance iou={results['mean_iou']:.1f}")
+
+
 def report(results: dict, cfg) -> str:
     lines = ["# Affordance model: IoU (%) of the predicted masks", "",
              f"`python -m dexvip.affordance evaluate` on `{results['dataset']}`, checkpoint `{results['checkpoint']}`; "
@@ -192,7 +223,7 @@ def main() -> None:
 
     if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
         raise SystemExit(f"usage: python -m dexvip.affordance {'|'.join(COMMANDS)} [overrides]")
-    command = {"generate": generate, "train": train, "evaluate": evaluate}[sys.argv.pop(1)]
+    command = {"generate": generate, "train": train, "evaluate": evaluate, "score": score}[sys.argv.pop(1)]
 
     def run(cfg) -> None:
         check(cfg)
