@@ -1,8 +1,9 @@
-# The affordance model (paper Sec. 3.2): python -m dexvip.affordance generate|train|evaluate [overrides]
+# The affordance model (paper Sec. 3.2): python -m dexvip.affordance generate|train|evaluate|score [overrides]
 #   generate: render the dataset (dataset.path) from the world's egocentric camera at each episode's start
 #   train:    train the network on every object at the training yaws (train.checkpoint)
 #   evaluate: IoU of train.checkpoint at the held-out yaws, and of one model per object fold on its held-out
 #             objects (out_dir/results.json and README.md)
+#   score:    IoU of train.checkpoint on every frame of dataset.path (out_dir/score.json and README.md)
 # The paper gives GRAFF's network and no settings for it: every value below is this project's choice.
 defaults:
   - affordance_schema
