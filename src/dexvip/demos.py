@@ -49,6 +49,7 @@ from omegaconf import OmegaConf
 from tensordict import TensorDict
 
 from dexvip.errors import UserError
+from dexvip.npz import read_arrays
 from dexvip.validation import check_run_config, positive_int
 
 DEMO_VERSION = 1
@@ -98,13 +99,7 @@ def most_similar(target, candidates: Sequence[str]) -> str:
 def read_demo_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The arrays of a demonstration file, checked against the documented format (one-line errors)."""
     path = Path(path)
-    if not path.is_file():
-        raise DemoError(f"demonstrations not found: {path} (record them: python -m dexvip.demos record --out {path})")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except Exception as error:  # numpy raises several types for a torn or foreign file
-        raise DemoError(f"demonstrations {path} cannot be read ({type(error).__name__})") from None
+    arrays = read_arrays(path, "demonstrations", f"record them: python -m dexvip.demos record --out {path}", DemoError)
     if arrays.get("version", np.array(-1)).tolist() != DEMO_VERSION:  # tolist: any shape or dtype compares
         raise DemoError(f"demonstrations {path}: 'version' must be {DEMO_VERSION}")
     missing = [k for k in ("objects", "action", *OBSERVATION_KEYS) if k not in arrays]

@@ -109,7 +109,7 @@ def test_iou_is_pooled_over_an_objects_samples():
 
 @pytest.mark.parametrize("args, message", [
     (["train", "dataset.path=/nonexistent/d.npz"], "affordance dataset not found: /nonexistent/d.npz"),
-    (["train", "dataset.path=torn.npz"], "affordance dataset torn.npz is unreadable (BadZipFile)"),
+    (["train", "dataset.path=torn.npz"], "affordance dataset torn.npz cannot be read (BadZipFile)"),
     (["evaluate", "train.checkpoint=/nonexistent/m.pt"], "affordance model not found: /nonexistent/m.pt"),
     (["generate", "obs=state"], "obs=state: the affordance model needs a visual world"),
     (["train", "model.channels=[8,16,32,64]", "obs.image_size=36"], "obs.image_size=36: must be divisible by"),

@@ -46,10 +46,18 @@ def test_the_episode_tracks_points_of_the_predicted_mask_and_the_metrics_keep_th
         return silhouette()
 
     env = make_world(cfg.env, cfg.obs, assets, seed=0, affordance_predictor=object_silhouette)
+    renders = []
+    update = env.task.vision.update
+    env.task.vision.update = lambda *args: (renders.append(1), update(*args))
     env.task.select_next_episode(0, 0.3)
     observation = env.reset().observation
     task, physics = env.task, env.physics
     assert calls == [((3, 64, 64), (1, 64, 64))], "the model sees the reset's frame once"
+    assert len(renders) == 1, "the reset renders once; the predicted points are only splatted into its frame"
+    # The same frame as a fresh render of the reset's state with the predicted points (the plain path).
+    update(physics, task.quantities.aff_points)
+    for key, image in (("rgb", task.vision.rgb), ("depth", task.vision.depth), ("aff_map", task.vision.affordance_map)):
+        np.testing.assert_array_equal(observation[key], image)
     q = task.quantities
     mask = silhouette()
     rows, cols, visible = task.vision.project(physics, q.aff_points)

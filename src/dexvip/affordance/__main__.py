@@ -20,8 +20,7 @@ from pathlib import Path
 
 from omegaconf import MISSING, OmegaConf
 
-from dexvip import config, paths
-from dexvip.errors import UserError
+from dexvip import config, paths, validation
 
 COMMANDS = ("generate", "train", "evaluate", "score")
 
@@ -67,31 +66,41 @@ class AffordanceRunConfig:
     out_dir: str = MISSING
 
 
-def check(cfg) -> None:
-    """One-line errors for values out of range."""
-    levels = len(cfg.model.channels)
-    rules = [
-        (cfg.dataset.yaws_per_object >= 1, "dataset.yaws_per_object", "must be >= 1"),
-        (len(cfg.dataset.light_scales) >= 1 and min(cfg.dataset.light_scales) > 0, "dataset.light_scales",
-         "must be a non-empty list of positive factors"),
-        (0.0 <= cfg.dataset.hand_jitter <= 0.5, "dataset.hand_jitter", "must be in [0, 0.5]"),
-        (levels >= 1 and min(cfg.model.channels) >= 1, "model.channels", "must be a non-empty list of widths >= 1"),
-        (cfg.obs.image_size % 2 ** (levels - 1) == 0, "obs.image_size",
-         f"must be divisible by 2 ** (len(model.channels) - 1) = {2 ** (levels - 1)}"),
-        (cfg.model.max_depth > 0, "model.max_depth", "must be > 0"),
-        (cfg.train.epochs >= 1, "train.epochs", "must be >= 1"),
-        (cfg.train.batch_size >= 1, "train.batch_size", "must be >= 1"),
-        (cfg.train.lr > 0, "train.lr", "must be > 0"),
-        (cfg.train.max_pos_weight >= 1, "train.max_pos_weight", "must be >= 1"),
-        (cfg.train.held_out_yaw_every >= 2, "train.held_out_yaw_every", "must be >= 2"),
-        (cfg.train.folds >= 2, "train.folds", "must be >= 2"),
-        (cfg.train.threads >= 1, "train.threads", "must be >= 1"),
-    ]
-    for ok, key, rule in rules:
-        if not ok:
-            raise UserError(f"{key}={OmegaConf.select(cfg, key)}: {rule}")
+# The affordance config's numeric fields and their ranges, checked as the run config's are (dexvip.validation).
+LIMITS = {
+    "seed": validation.SEED,
+    "dataset.yaws_per_object": validation.at_least(1),
+    "dataset.light_scales": validation.each(validation.above(0), nonempty=True),
+    "dataset.hand_jitter": validation.within(0, 0.5),
+    "model.channels": validation.each(validation.at_least(1), nonempty=True),
+    "model.max_depth": validation.above(0),
+    "train.epochs": validation.at_least(1),
+    "train.batch_size": validation.at_least(1),
+    "train.lr": validation.above(0),
+    "train.max_pos_weight": validation.at_least(1),
+    "train.held_out_yaw_every": validation.at_least(2),
+    "train.folds": validation.at_least(2),
+    "train.threads": validation.at_least(1),
+}
+
+
+def image_halves_at_every_level(cfg) -> str | None:
+    """The U-Net halves the image once per level below the first."""
+    factor = 2 ** (len(cfg.model.channels) - 1)
+    if cfg.obs.image_size % factor:
+        return f"obs.image_size={cfg.obs.image_size}: must be divisible by 2 ** (len(model.channels) - 1) = {factor}"
+    return None
+
+
+def world_is_visual(cfg) -> str | None:
     if not cfg.obs.visual:
-        raise UserError(f"obs={cfg.obs.name}: the affordance model needs a visual world (obs=visual)")
+        return f"obs={cfg.obs.name}: the affordance model needs a visual world (obs=visual)"
+    return None
+
+
+def check(cfg) -> None:
+    """One-line errors for values out of range (``dexvip.validation.check``)."""
+    validation.check(cfg, LIMITS, [image_halves_at_every_level, world_is_visual])
 
 
 def train_settings(cfg):

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dexvip.errors import UserError
+from dexvip.npz import read_arrays
 
 # Bumped when the file's arrays or their meaning change; ``load_dataset`` refuses other versions.
 DATASET_VERSION = 1
@@ -111,14 +112,11 @@ def load_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
     """The arrays of a dataset file and its metadata (``version``, ``config``); one-line errors for a missing,
     unreadable or other-version file."""
     path = Path(path)
-    if not path.is_file():
-        raise AffordanceDataError(f"affordance dataset not found: {path} (python -m dexvip.affordance generate)")
+    arrays = read_arrays(path, "affordance dataset", "python -m dexvip.affordance generate", AffordanceDataError)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
         meta = json.loads(str(arrays.pop("meta")))
-    except Exception as error:  # numpy raises several types for a torn or foreign file
-        raise AffordanceDataError(f"affordance dataset {path} is unreadable ({type(error).__name__})") from None
+    except (KeyError, ValueError):
+        raise AffordanceDataError(f"affordance dataset {path} cannot be read (no metadata)") from None
     if meta.get("version") != DATASET_VERSION:
         raise AffordanceDataError(
             f"affordance dataset {path} has version {meta.get('version')}, this dexvip reads {DATASET_VERSION}: "

@@ -286,7 +286,7 @@ class GraspTask(composer.Task):
         self._update_quantities(physics)
         if self._affordance_predictor is not None:
             self._aff_local = self._predicted_affordance_points(physics)
-            self._update_quantities(physics)
+            self._update_quantities(physics, render=False)
 
     def _predicted_affordance_points(self, physics) -> np.ndarray:
         """20 points (object frame, m) farthest-point sampled from the back-projection of the predicted mask of
@@ -423,7 +423,9 @@ class GraspTask(composer.Task):
         self._object_name = self._objects.active_asset.name
         self._true_aff_local = self._aff_local = self._objects.affordance_points_local()
 
-    def _update_quantities(self, physics) -> None:
+    def _update_quantities(self, physics, render: bool = True) -> None:
+        """This step's ``StepQuantities`` and, in a visual world, its frame; ``render=False`` keeps the frame
+        already rendered of this same state and redraws only the affordance map (new points, same view)."""
         hand_object, object_table, hand_table = (self._mj_sensordata[self._contact_adr] > 0.0).tolist()
         grasped = hand_object and not object_table
         touch = self._mj_sensordata[self._touch_adr] > self._config.touch_threshold
@@ -456,4 +458,7 @@ class GraspTask(composer.Task):
             joint_vel=self._mj_qvel[self._qvel_adr].copy(),
         )
         if self._vision is not None:
-            self._vision.update(physics, aff_points)
+            if render:
+                self._vision.update(physics, aff_points)
+            else:
+                self._vision.splat(physics, aff_points)

@@ -73,6 +73,11 @@ class EgocentricVision:
         buffer = self._depth_buffer[::-1]
         depth = self._znear / (1.0 - buffer * (1.0 - self._znear / self._zfar))
         self.depth = depth[None].astype(np.float32)
+        self.splat(physics, aff_points)
+
+    def splat(self, physics, aff_points: np.ndarray) -> None:
+        """Redraw ``affordance_map`` alone for ``aff_points`` ((20, 3), world, m) in the current camera pose (the
+        points changed, the view did not)."""
         self.affordance_map = self._splat(physics, aff_points)
 
     def region_mask(self, physics, geom_ids: np.ndarray) -> np.ndarray:
