@@ -130,6 +130,8 @@ class RewardConfig:
     lift: float = 0.0
     lift_height: float = 0.1
     table: float = 0.0
+    # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
+    table_while_grasped: bool = False
     aff_threshold: float = 0.0
     aff_distance_cap: Optional[float] = None
     touch_fraction_threshold: float = 0.3

@@ -527,6 +527,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "method": cfg.method.name,
         "description": cfg.method.description,
         "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
+        "table_while_grasped": bool(reward.table_while_grasped),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "shaping": cfg.shaping.name,
@@ -546,7 +547,8 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
 
 def log_run_header(run: dict) -> None:
     """The run's description in a few lines, and what its experiment preset sets."""
-    weights = ", ".join(f"{name} {weight:g}" for name, weight in run["reward_weights"].items())
+    when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
+    weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
              run["seed"], run["total_frames"])
     log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",

@@ -75,6 +75,18 @@ def test_table_penalty_is_minus_one_while_the_hand_touches_the_table():
     assert TablePenalty()(quantities(hand_table_contact=False)) == 0.0
 
 
+def test_table_penalty_while_grasped_charges_the_scoop_only():
+    scoop = TablePenalty(while_grasped=True)
+    held = dict(grasped=True, hand_object_contact=True, object_table_contact=False)
+    # The object held on fingers that lie on the table: charged.
+    assert scoop(quantities(**held, hand_table_contact=True)) == -1.0
+    # Held in the air: free.
+    assert scoop(quantities(**held, hand_table_contact=False)) == 0.0
+    # Reaching over or pressing on the table without holding the object: free.
+    assert scoop(quantities(hand_table_contact=True)) == 0.0
+    assert scoop(quantities(hand_table_contact=True, hand_object_contact=True, object_table_contact=True)) == 0.0
+
+
 def test_affordance_reward_is_minus_chamfer_and_zero_below_the_threshold():
     q = quantities()
     value = chamfer_distance(q.hand_points, q.aff_points)

@@ -26,7 +26,7 @@ __all__ = [
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``, ``table``).
+    ``lift``, ``table``; ``table_while_grasped`` for R_table).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -36,7 +36,7 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height)),
-        (reward_cfg.table, TablePenalty()),
+        (reward_cfg.table, TablePenalty(while_grasped=bool(reward_cfg.table_while_grasped))),
     ]
     if reward_cfg.pose:
         if target_pose is None:

@@ -117,15 +117,23 @@ class LiftReward:
 
 @dataclasses.dataclass(frozen=True)
 class TablePenalty:
-    """R_table, a shaping term of ours (not in the paper): -1 while the hand touches the table.
+    """R_table, a shaping term of ours (not in the paper): -1 while the hand touches the table, or with
+    ``while_grasped`` only while it also holds the object off the table (R_succ's condition).
 
     Pressing the hand onto the table beside the object is a local optimum of R_aff and R_touch (low hand,
-    fingers on the object) from which no lift follows; a lift needs the hand off the table.
+    fingers on the object) from which no lift follows, and so is the object scooped onto fingers that lie on
+    the table, which R_succ pays in full; a lift needs the hand off the table. Charged at every contact, the
+    penalty also pays a hand for keeping away from the table, and so from the object: under heavy noise the
+    quickstart learns to hover (results/noise_heavy.md). Charged only while grasped, it leaves the reach free
+    and makes only the scoop cost what the lift does not.
     """
 
+    while_grasped: bool = False
     name: str = "table"
 
     def __call__(self, q: StepQuantities) -> float:
+        if self.while_grasped and not q.grasped:
+            return 0.0
         return -1.0 if q.hand_table_contact else 0.0
 
 
