@@ -123,8 +123,6 @@ class RewardConfig:
 
     name: str = MISSING
     succ: float = 0.0
-    # true: R_succ only while the hand is off the table too (not for an object scooped onto fingers on it).
-    succ_requires_lift: bool = False
     aff: float = 0.0
     pose: float = 0.0
     touch: float = 0.0

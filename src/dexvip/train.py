@@ -528,7 +528,6 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "description": cfg.method.description,
         "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
         "table_while_grasped": bool(reward.table_while_grasped),
-        "succ_requires_lift": bool(reward.succ_requires_lift),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "shaping": cfg.shaping.name,
@@ -549,8 +548,6 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
 def log_run_header(run: dict) -> None:
     """The run's description in a few lines, and what its experiment preset sets."""
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
-    if run["succ_requires_lift"]:
-        when["succ"] = " (hand off the table)"
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
              run["seed"], run["total_frames"])

@@ -127,15 +127,6 @@ def test_success_reward_follows_the_grasp_flag():
     assert SuccessReward()(quantities(grasped=False)) == 0.0
 
 
-def test_success_reward_requiring_the_lift_does_not_pay_the_scoop():
-    lifted_only = SuccessReward(requires_lift=True)
-    held = dict(grasped=True, hand_object_contact=True, object_table_contact=False)
-    assert lifted_only(quantities(**held, lifted=True, hand_table_contact=False)) == 1.0
-    # Scooped onto fingers that lie on the table: a grasp, not a lift.
-    assert lifted_only(quantities(**held, lifted=False, hand_table_contact=True)) == 0.0
-    assert SuccessReward()(quantities(**held, lifted=False, hand_table_contact=True)) == 1.0
-
-
 def test_com_reward_rises_as_the_hand_nears_the_object():
     com = np.array([0.0, 0.0, 0.05])
     values = [ComReward()(quantities(object_com=com, hand_points=com + [0, 0, d] + RNG.normal(0, 1e-3, (10, 3)))) for d in (0.3, 0.1, 0.01)]

@@ -26,12 +26,12 @@ __all__ = [
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``, ``table``; ``succ_requires_lift`` for R_succ, ``table_while_grasped`` for R_table).
+    ``lift``, ``table``; ``table_while_grasped`` for R_table).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
     terms = [
-        (reward_cfg.succ, SuccessReward(requires_lift=bool(reward_cfg.succ_requires_lift))),
+        (reward_cfg.succ, SuccessReward()),
         (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap)),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),

@@ -45,15 +45,12 @@ def chamfer_from_distances(distances: np.ndarray, cap: float | None = None) -> f
 
 @dataclasses.dataclass(frozen=True)
 class SuccessReward:
-    """R_succ: +1 per step with hand–object contact and no object–table contact; with ``requires_lift``
-    (shaping of ours) only while the hand is off the table too, so an object scooped onto fingers lying on
-    the table is not paid as a success (the ``lifted`` flag)."""
+    """R_succ: +1 per step with hand–object contact and no object–table contact."""
 
-    requires_lift: bool = False
     name: str = "succ"
 
     def __call__(self, q: StepQuantities) -> float:
-        return 1.0 if (q.lifted if self.requires_lift else q.grasped) else 0.0
+        return 1.0 if q.grasped else 0.0
 
 
 @dataclasses.dataclass(frozen=True)
