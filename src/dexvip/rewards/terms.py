@@ -124,8 +124,8 @@ class TablePenalty:
     fingers on the object) from which no lift follows, and so is the object scooped onto fingers that lie on
     the table, which R_succ pays in full; a lift needs the hand off the table. Charged at every contact, the
     penalty also pays a hand for keeping away from the table, and so from the object: under heavy noise the
-    quickstart learns to hover (results/noise_heavy.md). Charged only while grasped, it leaves the reach free
-    and makes only the scoop cost what the lift does not.
+    quickstart can learn to hover. Charged only while grasped, it leaves the reach free and charges the scoop
+    alone; under heavy noise the policy then keeps scooping instead of lifting (results/noise_heavy.md).
     """
 
     while_grasped: bool = False
