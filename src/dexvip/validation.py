@@ -452,7 +452,7 @@ def check_training_config(cfg) -> None:
 
 def check_oracle_config(cfg) -> None:
     """``python -m dexvip.sim.oracle``'s world (``env``, ``obs``, ``objects``) and its yaw count."""
-    limits = {**group_limits("env"), **group_limits("obs"), "yaws": at_least(1)}
+    limits = {**group_limits("env"), **group_limits("obs"), "yaws": at_least(1), "oracle.trials": at_least(0)}
     check(cfg, limits, (control_step_is_whole_physics_steps, action_step_fits_the_action_mode, objects_selected))
 
 

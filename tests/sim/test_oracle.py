@@ -148,3 +148,30 @@ def test_oracle_lifts_under_relative_actions_along_its_planned_path():
         timestep = env.step(oracle(env.physics))
         lifted_steps += env.task.quantities.lifted
     assert env.task.quantities.lifted and lifted_steps >= 50
+
+
+@pytest.mark.parametrize(("name", "overrides"), [("cell_phone", ()), ("door_knob_standin", ("env.action_mode=relative",))])
+def test_the_chosen_plans_trial_is_what_the_world_then_does_bit_for_bit(name, overrides):
+    """The oracle chooses its plan by simulating candidates on a copy of the state (``OracleParams.trials``);
+    the chosen one's trial must be the episode the world then runs: the same final joint positions, bit for bit,
+    and the same outcome."""
+    env = oracle_world(name, *overrides)
+    oracle = OraclePolicy(env.task, OracleParams())
+    result = run_episode(env, oracle, 0, 0.0)
+    chosen = [trial for trial in oracle.trials if trial.plan is oracle.plan]
+    assert len(chosen) == 1
+    assert chosen[0].lifted == result.lifted
+    np.testing.assert_array_equal(chosen[0].qpos, env.physics.data.qpos)
+
+
+def test_trials_lift_an_object_the_rules_plan_drops():
+    """The real cell phone at yaw 0: the rules' plan (the pinch) does not end lifted; a later candidate does,
+    and the oracle executes it."""
+    env = oracle_world("cell_phone")
+    untried = run_episode(env, OraclePolicy(env.task, OracleParams(trials=0)), 0, 0.0)
+    assert untried.plan.grasp_type is GraspType.PINCH and not untried.lifted
+    oracle = OraclePolicy(env.task, OracleParams(trials=12))
+    tried = run_episode(env, oracle, 0, 0.0)
+    assert tried.lifted and tried.final_height > 0.05
+    assert not oracle.trials[0].lifted and oracle.trials[-1].lifted and 1 < len(oracle.trials) <= 12
+    assert oracle.plan is oracle.trials[-1].plan and oracle.trials[0].plan.grasp_type is GraspType.PINCH

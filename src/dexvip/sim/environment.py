@@ -125,10 +125,7 @@ class GraspEnvironment(composer.Environment):
         ``Physics.step`` raises it."""
         model, data, counts = self._mj_model, self._mj_data, self._warning_counts
         before = counts.tobytes()  # bytes compare in C; numpy's any() costs more than the check needs
-        mujoco.mj_step2(model, data)
-        if self._n_sub_steps > 1:
-            mujoco.mj_step(model, data, self._n_sub_steps - 1)
-        mujoco.mj_step1(model, data)
+        legacy_substeps(model, data, self._n_sub_steps)
         if counts.tobytes() != before:
             names = np.compress(counts > np.frombuffer(before, counts.dtype), list(mujoco.mjtWarning.__members__))
             raise composer_environment.control.PhysicsError(
@@ -191,6 +188,15 @@ class GraspEnvironment(composer.Environment):
             self._reset_next_step = True
             return dm_env.TimeStep(dm_env.StepType.LAST, reward, discount, observation)
         return dm_env.TimeStep(dm_env.StepType.MID, reward, discount, observation)
+
+
+def legacy_substeps(model: mujoco.MjModel, data: mujoco.MjData, n_sub_steps: int) -> None:
+    """One control step of ``n_sub_steps`` physics steps, split as dm_control's legacy step (``mj_step2``, the
+    rest, ``mj_step1``): positions, contacts and sensors in ``data`` match the new state."""
+    mujoco.mj_step2(model, data)
+    if n_sub_steps > 1:
+        mujoco.mj_step(model, data, n_sub_steps - 1)
+    mujoco.mj_step1(model, data)
 
 
 def _advance_physics_of(envs: Sequence[GraspEnvironment]) -> list[bool]:

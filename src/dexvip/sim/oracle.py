@@ -31,9 +31,17 @@ names an object, so a new mesh gets a grasp too):
   reachable (a handle pointing at the arm), the body around the centre of mass is grasped instead.
 Damped least-squares inverse kinematics on the arm and wrist joints (MuJoCo Jacobians of a palm-frame point:
 the grasp site ``S_grasp``, the pinch's thumb tip or the cup's knuckle point, on a scratch copy of the state)
-gives the arm's keyframes: above the grasp, at it, and lifted. The episode runs through phases (fractions of the episode): approach, descend while the thumb
-closes, close the fingers, lift, hold. Actions are the actuator inputs that hold those joint targets against
-gravity, mapped to [-1, 1].
+gives the arm's keyframes: above the grasp, at it, and lifted. The episode runs through phases (fractions of the
+episode): approach, descend while the thumb closes, close the fingers, lift, hold. Actions are the actuator
+inputs that hold those joint targets against gravity, mapped to [-1, 1].
+
+Those rules give the preferred plan; what they cannot judge is how the contact physics turns out (a fingertip
+landing on a phone's top, a mug turning out of the wrap). So before acting, up to ``trials`` candidate plans
+are simulated to the episode's end on a copy of the world's state, stepped exactly as the world steps: the
+rules' own plan first, then the region with each grasp type and each wrap pitch, then the body around the
+centre of mass. The first that ends lifted is executed; none lifting, the one lifted longest. The oracle reads
+the simulator anyway (it is privileged by design: a proof of graspability and a demonstrator), so using the
+world as its own model is within its role; a policy never does this.
 
 ``python -m dexvip.sim.oracle`` runs it on an object set over evenly spaced yaws and prints per-object lift
 rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
@@ -51,6 +59,7 @@ from omegaconf import OmegaConf
 
 from dexvip import config
 from dexvip.sim import adroit_model
+from dexvip.sim.environment import legacy_substeps
 
 IK_JOINTS = adroit_model.ARM_JOINTS + ("WRJ1", "WRJ0")
 FINGERS = ("FF", "MF", "RF", "LF")
@@ -112,6 +121,7 @@ class OracleParams:
     cup_pitch: float = 0.5
     cup_fingers: tuple[float, float, float] = (1.6, 1.6, 1.6)
     cup_thumb: tuple[float, float, float, float, float] = (0.5, 1.3, 0.26, 0.5, -1.2)
+    trials: int = 12
 
     @classmethod
     def from_config(cls, node) -> OracleParams:
@@ -131,6 +141,17 @@ class RegionShape:
     width: float
     height: float
     round: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """A plan simulated to the episode's end on a copy of the state: whether the object ended lifted, for how
+    many control steps it was lifted, and the final ``qpos``."""
+
+    plan: GraspPlan
+    lifted: bool
+    lifted_steps: int
+    qpos: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -247,10 +268,12 @@ class OraclePolicy:
         self._episode_key = None
         self._scratch = None
         self.plan: GraspPlan | None = None
+        self.trials: list[Trial] = []  # this episode's, in the order tried
 
     def _setup(self, physics) -> None:
         model = physics.model.ptr
         self._scratch = mujoco.MjData(model)
+        self._trial_data = mujoco.MjData(model)
         hand = self._task.hand
         joints = physics.bind([hand.mjcf_model.find("joint", j) for j in IK_JOINTS])
         self._ik_qpos = np.asarray(joints.qposadr)
@@ -277,11 +300,15 @@ class OraclePolicy:
         The Adroit's actuators are affine, force = gain * ctrl + b0 + b1 * q (the arm's b1/gain is -0.4,
         so its ctrl is not the joint target); at rest the actuator force balances gravity (``qfrc_bias``).
         """
+        return self._ctrl_holding(physics.model.ptr, physics.data.qpos, joint_targets)
+
+    def _ctrl_holding(self, model, qpos: np.ndarray, joint_targets: np.ndarray) -> np.ndarray:
+        """``ctrl_for_pose`` in the state whose ``qpos`` is given (the object's pose from it)."""
         data = self._scratch
-        data.qpos[:] = physics.data.qpos
+        data.qpos[:] = qpos
         data.qpos[self._hand_qpos] = joint_targets
         data.qvel[:] = 0.0
-        mujoco.mj_forward(physics.model.ptr, data)
+        mujoco.mj_forward(model, data)
         gravity = data.qfrc_bias[self._hand_dofs]
         return (gravity - self._bias[:, 0] - self._bias[:, 1] * joint_targets) / self._gain
 
@@ -327,31 +354,93 @@ class OraclePolicy:
         return rotation.T @ (data.site_xpos[self._thumb_tip] - data.xpos[self._palm])
 
     def _plan(self, physics) -> None:
+        """Choose the episode's plan: the candidates in the rules' order of preference, each tried on a copy of
+        the state until one ends lifted (``trials`` at most); none lifting, the one lifted for the most steps, the
+        rules' first on a tie. ``trials=0``: the rules' first plan, untried."""
+        self.trials = []
+        best, best_steps = None, -1
+        for plan, targets in self._candidate_plans(physics):
+            if self._params.trials == 0:
+                best = (plan, targets)
+                break
+            trial = self.simulate(physics, plan, targets)
+            self.trials.append(trial)
+            if trial.lifted or trial.lifted_steps > best_steps:
+                best, best_steps = (plan, targets), trial.lifted_steps
+            if trial.lifted or len(self.trials) >= self._params.trials:
+                break
+        self.plan, self._targets = best
+
+    def _candidate_plans(self, physics):
+        """Plans (``GraspPlan``, keyframes), most preferred first, no two alike: the rules' own (the region's,
+        or the body's when no heading near the region's wanted one is reachable); then the region with each
+        grasp type, and each wrap pitch alone; then the body around the centre of mass likewise."""
         quantities = self._task.quantities
         asset = self._task.objects.active_asset
         top = float(quantities.object_pos[2] + asset.bounds[1, 2])
         region = quantities.aff_points
-        self.plan, self._targets = self.plan_region(physics, region, top)
-        if self.plan.axis is not None and not self.plan.reachable:
-            # No heading near the one the region wants is in the arm's reach (a handle pointing at the hand):
-            # grasp the body around the centre of mass instead.
-            rotation = np.zeros(9)
-            mujoco.mju_quat2Mat(rotation, quantities.object_quat)
-            body = body_points(
-                asset, quantities.object_pos, rotation.reshape(3, 3), quantities.object_com,
-                2.0 * self._params.half_hand_width,
-            )
-            self.plan, self._targets = self.plan_region(physics, body, top)
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, quantities.object_quat)
+        body = body_points(
+            asset, quantities.object_pos, rotation.reshape(3, 3), quantities.object_com,
+            2.0 * self._params.half_hand_width,
+        )
+        seen = set()
 
-    def plan_region(self, physics, region: np.ndarray, top: float):
+        def new(candidate):
+            plan = candidate[0]
+            key = (plan.grasp_type, round(plan.heading, 3), *np.round(plan.point, 3).tolist())
+            if key in seen:
+                return False
+            seen.add(key)
+            return True
+
+        first = self.plan_region(physics, region, top)
+        if first[0].axis is not None and not first[0].reachable:
+            # No heading near the one the region wants is in the arm's reach (a handle pointing at the hand):
+            # the body around the centre of mass instead.
+            first = self.plan_region(physics, body, top)
+        if new(first):
+            yield first
+        for points in (region, body):
+            for grasp_type in GraspType:
+                pitch_sets = [None] if grasp_type is not GraspType.WRAP else [None, *([p] for p in self._params.pitches)]
+                for pitches in pitch_sets:
+                    candidate = self.plan_region(physics, points, top, grasp_type, pitches)
+                    if new(candidate):
+                        yield candidate
+
+    def simulate(self, physics, plan: GraspPlan, targets) -> Trial:
+        """The rest of the episode under ``plan`` (and its keyframes ``targets``) simulated on a copy of the
+        world's state, stepped as the world steps (the task's action-to-target map, the legacy substeps)."""
+        model, trial, task = physics.model.ptr, self._trial_data, self._task
+        mujoco.mj_copyData(trial, model, physics.data.ptr)
+        ctrl_target = task.ctrl_target.copy()
+        actuators = task.actuator_ids
+        lifted, lifted_steps = False, 0
+        for step in range(self._step_of(physics), task.config.episode_steps):
+            ctrl = self._ctrl_holding(model, trial.qpos, self._joint_targets(plan, targets, step))
+            ctrl_target = task.next_ctrl_target(ctrl_target, task.action_towards_ctrl(ctrl, ctrl_target))
+            trial.ctrl[actuators] = ctrl_target
+            legacy_substeps(model, trial, task.physics_steps_per_control_step)
+            lifted = task.lifted_in(trial.sensordata)
+            lifted_steps += lifted
+        return Trial(plan, lifted, lifted_steps, trial.qpos.copy())
+
+    def plan_region(
+        self, physics, region: np.ndarray, top: float, grasp_type: GraspType | None = None,
+        pitches: Sequence[float] | None = None,
+    ):
         """Grasp type, placement and the arm's keyframes (times as fractions of the episode, (K,); arm and
         wrist joint targets, (K, 8) rad) for the ``region``'s points
         (world, m) of an object ``top`` metres high: the first reachable placement over headings sorted by
         distance from the wanted one (at most ``heading_tolerance`` from it), at the type's first finger
-        pitch, then at the next ones while the heading reached misses the wanted one by over ``turn_miss``."""
+        pitch, then at the next ones while the heading reached misses the wanted one by over ``turn_miss``.
+        ``grasp_type`` and the wrap's ``pitches`` (rad) override the rules' choice."""
         p = self._params
         quantities = self._task.quantities
-        grasp_type = choose_grasp_type(region_shape(region, top, p.axis_aspect), p)
+        if grasp_type is None:
+            grasp_type = choose_grasp_type(region_shape(region, top, p.axis_aspect), p)
         axis = grasp_axis(region, p.axis_aspect)
         point = grasp_point(region, axis, quantities.object_com, top, p)
         to_object = point[:2] - self._arm_base[:2]
@@ -362,7 +451,7 @@ class OraclePolicy:
             pitches = [p.cup_pitch]
         elif grasp_type is GraspType.PINCH:
             pitches = [p.pinch_pitch]
-        else:
+        elif pitches is None:
             pitches = list(p.pitches)
         headings = heading_candidates(axis, toward, p.heading_step)
         headings = headings[heading_distance(headings, axis, toward) <= p.heading_tolerance]
@@ -455,22 +544,28 @@ class OraclePolicy:
         """The action in [-1, 1]^30 for the current state of the task's world. Under relative actions it steps
         the actuator targets along the straight line to the plan's (``GraspTask.action_towards_ctrl``): clipped
         actuator by actuator, the hand would leave the planned path and knock the object over."""
-        step = int(round(physics.data.time / self._task.control_timestep))
+        step = self._step_of(physics)
         key = (id(physics), self._task.episode_yaw, self._task.objects.active_index)
         if self._episode_key != key or step == 0:
             if self._scratch is None:
                 self._setup(physics)
             self._plan(physics)
             self._episode_key = key
+        joint_targets = self._joint_targets(self.plan, self._targets, step)
+        return self._task.action_towards_ctrl(self.ctrl_for_pose(physics, joint_targets))
+
+    def _step_of(self, physics) -> int:
+        return int(round(physics.data.time / self._task.control_timestep))
+
+    def _joint_targets(self, plan: GraspPlan, targets, step: int) -> np.ndarray:
+        """The hand's 30 joint targets (rad) at control ``step`` of an episode following ``plan``."""
         p = self._params
         t = step / self._task.config.episode_steps
         ramp = lambda start, end: float(np.clip((t - start) / (end - start), 0.0, 1.0))  # noqa: E731
-        times, joints = self._targets
+        times, joints = targets
         arm = np.array([np.interp(t, times, joints[:, j]) for j in range(joints.shape[1])])
-        hand = self._hand_targets(
-            self.plan.grasp_type, ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end)
-        )
-        return self._task.action_towards_ctrl(self.ctrl_for_pose(physics, np.concatenate([arm, hand])))
+        hand = self._hand_targets(plan.grasp_type, ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end))
+        return np.concatenate([arm, hand])
 
 
 # ----- command line ------------------------------------------------------------------------------------------

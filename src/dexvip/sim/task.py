@@ -319,10 +319,11 @@ class GraspTask(composer.Task):
 
     def before_step(self, physics, action, random_state):
         del random_state
-        self._ctrl_target = self._next_ctrl_target(self._ctrl_target, action)
+        self._ctrl_target = self.next_ctrl_target(self._ctrl_target, action)
         self._mj_ctrl[self._actuator_ids] = self._ctrl_target
 
-    def _next_ctrl_target(self, current: np.ndarray, action: np.ndarray) -> np.ndarray:
+    def next_ctrl_target(self, current: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """The actuator targets (rad or m, actuator order) that ``action`` sets from the ``current`` ones."""
         if self._relative_step is None:
             return self.ctrl_from_action(action)
         step = _unit_clip(action) * self._relative_step
@@ -338,7 +339,7 @@ class GraspTask(composer.Task):
         targets = np.empty((len(actions), len(self._ctrl_low)))
         target = self._initial_ctrl_target()
         for t, action in enumerate(actions):
-            target = targets[t] = self._next_ctrl_target(target, action)
+            target = targets[t] = self.next_ctrl_target(target, action)
         return targets
 
     def after_step(self, physics, random_state):
@@ -387,14 +388,15 @@ class GraspTask(composer.Task):
         """Actuator targets (rad or m) for an action in [-1, 1]^30 under ``action_mode=absolute``."""
         return self._ctrl_low + (_unit_clip(action) + 1.0) * self._ctrl_half_span
 
-    def action_towards_ctrl(self, ctrl: np.ndarray) -> np.ndarray:
+    def action_towards_ctrl(self, ctrl: np.ndarray, current: np.ndarray | None = None) -> np.ndarray:
         """The action moving the actuator targets towards ``ctrl`` (rad or m, clipped to the actuators' ranges):
         ``action_from_ctrl`` under ``absolute``; under ``relative``, the longest step along the straight line to
         it (every actuator's step scaled alike), so the targets follow a path between poses, not each actuator
-        its own clipped step."""
+        its own clipped step. From the targets in force, or from ``current`` ones (a simulated trial's)."""
         if self._relative_step is None:
             return self.action_from_ctrl(ctrl)
-        step = (np.clip(ctrl, self._ctrl_low, self._ctrl_high) - self._ctrl_target) / self._relative_step
+        current = self._ctrl_target if current is None else current
+        step = (np.clip(ctrl, self._ctrl_low, self._ctrl_high) - current) / self._relative_step
         peak = float(np.max(np.abs(step)))
         return step / peak if peak > 1.0 else step
 
@@ -423,10 +425,25 @@ class GraspTask(composer.Task):
         self._object_name = self._objects.active_asset.name
         self._true_aff_local = self._aff_local = self._objects.affordance_points_local()
 
+    def contact_flags(self, sensordata: np.ndarray) -> list[bool]:
+        """Hand–object, object–table and hand–table contact, read from an ``MjData.sensordata`` of this model
+        (the world's, or a scratch copy's)."""
+        return (sensordata[self._contact_adr] > 0.0).tolist()
+
+    def lifted_in(self, sensordata: np.ndarray) -> bool:
+        """``StepQuantities.lifted`` of the state whose ``sensordata`` is given."""
+        hand_object, object_table, hand_table = self.contact_flags(sensordata)
+        return hand_object and not object_table and not hand_table
+
+    @property
+    def actuator_ids(self) -> np.ndarray:
+        """The hand's actuators' indices into ``MjData.ctrl``, in actuator order."""
+        return self._actuator_ids
+
     def _update_quantities(self, physics, render: bool = True) -> None:
         """This step's ``StepQuantities`` and, in a visual world, its frame; ``render=False`` keeps the frame
         already rendered of this same state and redraws only the affordance map (new points, same view)."""
-        hand_object, object_table, hand_table = (self._mj_sensordata[self._contact_adr] > 0.0).tolist()
+        hand_object, object_table, hand_table = self.contact_flags(self._mj_sensordata)
         grasped = hand_object and not object_table
         touch = self._mj_sensordata[self._touch_adr] > self._config.touch_threshold
         xpos = self._mj_object_xpos.copy()
