@@ -38,8 +38,9 @@ inputs that hold those joint targets against gravity, mapped to [-1, 1].
 Those rules give the preferred plan; what they cannot judge is how the contact physics turns out (a fingertip
 landing on a phone's top, a mug turning out of the wrap). So before acting, up to ``trials`` candidate plans
 are simulated to the episode's end on a copy of the world's state, stepped exactly as the world steps: the
-rules' own plan first, then the region with each grasp type and each wrap pitch, then the body around the
-centre of mass. The first that ends lifted is executed; none lifting, the one lifted longest. The oracle reads
+rules' own plan first, then with each grasp type the region and the body around the centre of mass at each
+wrap pitch, the region with the wanted heading turned either way, and the region lifted less high (the
+``trial_*`` parameters). The first that ends lifted is executed; none lifting, the one lifted longest. The oracle reads
 the simulator anyway (it is privileged by design: a proof of graspability and a demonstrator), so using the
 world as its own model is within its role; a policy never does this.
 
@@ -121,7 +122,9 @@ class OracleParams:
     cup_pitch: float = 0.5
     cup_fingers: tuple[float, float, float] = (1.6, 1.6, 1.6)
     cup_thumb: tuple[float, float, float, float, float] = (0.5, 1.3, 0.26, 0.5, -1.2)
-    trials: int = 12
+    trials: int = 24
+    trial_turns: tuple[float, ...] = (0.4, -0.4, 0.8, -0.8)
+    trial_lift_height: float = 0.07
 
     @classmethod
     def from_config(cls, node) -> OracleParams:
@@ -373,8 +376,10 @@ class OraclePolicy:
 
     def _candidate_plans(self, physics):
         """Plans (``GraspPlan``, keyframes), most preferred first, no two alike: the rules' own (the region's,
-        or the body's when no heading near the region's wanted one is reachable); then the region with each
-        grasp type, and each wrap pitch alone; then the body around the centre of mass likewise."""
+        or the body's when no heading near the region's wanted one is reachable); then with each
+        grasp type, the region and then the body around the centre of mass at each wrap pitch (the pinch and the
+        cup have one), the region with the wanted heading turned by each of ``trial_turns``, and the region lifted
+        ``trial_lift_height`` only."""
         quantities = self._task.quantities
         asset = self._task.objects.active_asset
         top = float(quantities.object_pos[2] + asset.bounds[1, 2])
@@ -388,8 +393,8 @@ class OraclePolicy:
         seen = set()
 
         def new(candidate):
-            plan = candidate[0]
-            key = (plan.grasp_type, round(plan.heading, 3), *np.round(plan.point, 3).tolist())
+            plan, (_, joints) = candidate
+            key = (plan.grasp_type, np.round(joints, 4).tobytes())
             if key in seen:
                 return False
             seen.add(key)
@@ -402,13 +407,18 @@ class OraclePolicy:
             first = self.plan_region(physics, body, top)
         if new(first):
             yield first
-        for points in (region, body):
+        p = self._params
+        variants = [{"pitches": pitches} for pitches in [None, *([pitch] for pitch in p.pitches)]]
+        variants = [(points, variant) for points in (region, body) for variant in variants]
+        variants += [(region, {"turn": turn}) for turn in p.trial_turns]
+        variants += [(region, {"lift_height": p.trial_lift_height})]
+        for points, variant in variants:
             for grasp_type in GraspType:
-                pitch_sets = [None] if grasp_type is not GraspType.WRAP else [None, *([p] for p in self._params.pitches)]
-                for pitches in pitch_sets:
-                    candidate = self.plan_region(physics, points, top, grasp_type, pitches)
-                    if new(candidate):
-                        yield candidate
+                if "pitches" in variant and variant["pitches"] is not None and grasp_type is not GraspType.WRAP:
+                    continue  # the pinch and the cup have one pitch each
+                candidate = self.plan_region(physics, points, top, grasp_type, **variant)
+                if new(candidate):
+                    yield candidate
 
     def simulate(self, physics, plan: GraspPlan, targets) -> Trial:
         """The rest of the episode under ``plan`` (and its keyframes ``targets``) simulated on a copy of the
@@ -429,14 +439,15 @@ class OraclePolicy:
 
     def plan_region(
         self, physics, region: np.ndarray, top: float, grasp_type: GraspType | None = None,
-        pitches: Sequence[float] | None = None,
+        pitches: Sequence[float] | None = None, turn: float = 0.0, lift_height: float | None = None,
     ):
         """Grasp type, placement and the arm's keyframes (times as fractions of the episode, (K,); arm and
         wrist joint targets, (K, 8) rad) for the ``region``'s points
         (world, m) of an object ``top`` metres high: the first reachable placement over headings sorted by
         distance from the wanted one (at most ``heading_tolerance`` from it), at the type's first finger
         pitch, then at the next ones while the heading reached misses the wanted one by over ``turn_miss``.
-        ``grasp_type`` and the wrap's ``pitches`` (rad) override the rules' choice."""
+        ``grasp_type`` and the wrap's ``pitches`` (rad) override the rules' choice; ``turn`` (rad) turns the
+        wanted heading; ``lift_height`` (m) overrides the parameters'."""
         p = self._params
         quantities = self._task.quantities
         if grasp_type is None:
@@ -444,7 +455,10 @@ class OraclePolicy:
         axis = grasp_axis(region, p.axis_aspect)
         point = grasp_point(region, axis, quantities.object_com, top, p)
         to_object = point[:2] - self._arm_base[:2]
-        toward = float(np.arctan2(to_object[0], to_object[1]))
+        toward = float(np.arctan2(to_object[0], to_object[1])) + turn
+        # The heading search's axis: the grasp axis turned by ``turn`` (the grasp point stays on the real one).
+        cos, sin = np.cos(turn), np.sin(turn)
+        heading_axis = None if axis is None else np.array([cos * axis[0] + sin * axis[1], -sin * axis[0] + cos * axis[1]])
         offset = self._palm_point(physics, grasp_type, region)
         # Finger pitches tried in turn at each heading.
         if grasp_type is GraspType.CUP:
@@ -453,12 +467,12 @@ class OraclePolicy:
             pitches = [p.pinch_pitch]
         elif pitches is None:
             pitches = list(p.pitches)
-        headings = heading_candidates(axis, toward, p.heading_step)
-        headings = headings[heading_distance(headings, axis, toward) <= p.heading_tolerance]
+        headings = heading_candidates(heading_axis, toward, p.heading_step)
+        headings = headings[heading_distance(headings, heading_axis, toward) <= p.heading_tolerance]
         best, best_miss = None, np.inf
         for pitch in pitches:
             found = self._first_reachable(physics, grasp_type, region, point, top, headings, pitch, offset)
-            miss = float(heading_distance(np.array([found[0]]), axis, toward)[0])
+            miss = float(heading_distance(np.array([found[0]]), heading_axis, toward)[0])
             reached, best_reached = found[-1] <= p.reach_tolerance, best is not None and best[-1] <= p.reach_tolerance
             if best is None or (reached and (not best_reached or miss < best_miss)):
                 best, best_miss = found, miss
@@ -467,7 +481,8 @@ class OraclePolicy:
                 break
         heading, rotation, target, grasp, error = best
         start_joints = self.solve_ik(physics, target + p.hover_height * UP, rotation, offset)[0]
-        lifted = self.solve_ik(physics, target + p.lift_height * UP, rotation, offset)[0]
+        lift_height = p.lift_height if lift_height is None else lift_height
+        lifted = self.solve_ik(physics, target + lift_height * UP, rotation, offset)[0]
         keyframes = [(0.0, start_joints), (p.approach_end, start_joints), (p.descend_end, grasp), (p.lift_start, grasp), (p.lift_end, lifted)]
         times = np.array([time for time, _ in keyframes])
         targets = (times, np.stack([joints for _, joints in keyframes]))
