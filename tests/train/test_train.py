@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 import subprocess
@@ -16,7 +17,7 @@ from omegaconf import OmegaConf
 from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog, read_metrics
-from dexvip.train import Trainer, override_text, preset_settings
+from dexvip.train import Trainer, describe_run, log_run_header, override_text, preset_settings
 from dexvip.validation import check_training_config
 from tests.conftest import compose_config
 
@@ -63,6 +64,17 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
     assert run["reward_weights"] == {"succ": 1.0, "aff": 1.0, "pose": 1.0, "touch": 1.0}
     assert (run["objects"], run["action_mode"], run["total_frames"]) == (["mug_standin"], "absolute", 400)
     assert "experiment=smoke sets (conf/experiment/smoke.yaml): objects=smoke obs=state env.episode_steps=50" in output
+
+
+@pytest.mark.parametrize("while_grasped", [False, True])
+def test_the_run_header_says_when_r_table_is_charged(caplog, while_grasped):
+    cfg = compose_config("experiment=quickstart", f"reward.table_while_grasped={str(while_grasped).lower()}")
+    run = describe_run(cfg, "quickstart")
+    assert run["table_while_grasped"] is while_grasped
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(run)
+    assert "lift 20, table 1" in caplog.text
+    assert ("table 1 (while grasped)" in caplog.text) is while_grasped
 
 
 @pytest.mark.slow
