@@ -128,10 +128,10 @@ def test_oracle_lifts_the_ladle_with_actions_in_range(ladle_world):
 
 @pytest.mark.parametrize(("name", "grasp_type"), [("door_knob", GraspType.CUP), ("stapler", GraspType.PINCH)])
 def test_oracle_lifts_a_real_object_with_its_grasp_type(name, grasp_type):
-    """The real ContactDB door knob gets the cup, the stapler the pinch, and both are lifted at yaw 0 (README:
-    10/10 and 5/10 of the yaws)."""
+    """The rules alone (no trials) give the real ContactDB door knob the cup and the stapler the pinch, and both
+    lift at yaw 0 (results/oracle/README.md, rules alone: 10/10 and 5/10 of the yaws)."""
     env = oracle_world(name)
-    oracle = OraclePolicy(env.task, OracleParams())
+    oracle = OraclePolicy(env.task, OracleParams(trials=0))
     result = run_episode(env, oracle, 0, 0.0)
     assert oracle.plan.grasp_type is grasp_type
     assert result.lifted and result.final_height > 0.05

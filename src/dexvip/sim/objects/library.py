@@ -515,8 +515,8 @@ OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "generated": GENERATED,
     # The quickstart's objects: three stand-ins on which it learns within its budget (results/quickstart_learning.md).
     "quick": ("cup_standin", "door_knob_standin", "light_bulb_standin"),
-    # The three real objects the oracle lifts most reliably (README); the quickstart has not learned on them
-    # within its budget (results/quickstart_learning.md).
+    # The three real objects the oracle's rules alone lifted most reliably (results/oracle/README.md); the
+    # quickstart has not learned on them within its budget (results/quickstart_learning.md).
     "quick_contactdb": ("door_knob", "apple", "cup"),
     "smoke": ("mug_standin",),
 }
