@@ -7,7 +7,7 @@ perturbation_force: 1.0
 perturbation_steps: 50
 # Functionality: mean distance (m) from the hand points to their nearest ground-truth affordance point at the
 # last step, at most this. The paper defines neither threshold: both are this project's choices (the scripted
-# oracle, which grasps at the region, scores 81.0 under it: results/oracle/README.md).
+# oracle, whose rules grasp at the region, scores 75.6 under it: results/oracle/README.md).
 functionality_threshold: 0.03
 # Posture: 100 * max(0, 1 - mean |joint error| / scale); 0 at this mean error (degrees) or more (ours too).
 posture_scale_deg: 45.0
