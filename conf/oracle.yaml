@@ -68,12 +68,12 @@ oracle:
   cup_pitch: 0.5                 # rad the fingers tilt down: the palm's heel and the thumb meet the near side
   cup_fingers: [1.6, 1.6, 1.6]   # closed finger joints (J2, J1, J0) of the cup: all at their limit, to grip hard
   cup_thumb: [0.5, 1.3, 0.26, 0.5, -1.2]  # closed thumb of the cup (THJ4..THJ0): tip under the palm's heel
-  # Plans tried before acting: at an episode's start the candidates (the rules' own plan; then with each grasp
-  # type, the region and then the body around the centre of mass at each wrap pitch; the region with the wanted
-  # heading turned by each of trial_turns; the region lifted only trial_lift_height) are simulated in turn on a copy
-  # of the world's state, and the first that ends lifted is executed (none: the one lifted longest). The
-  # oracle reads the simulator anyway; this makes it a planner with the world as its model. 0: the rules' plan,
-  # untried.
+  # Plans tried before acting: at an episode's start the candidates (the rules' own plan; then with each
+  # grasp type, the region and then the body around the centre of mass at each wrap pitch; the region with the
+  # wanted heading turned by each of trial_turns; the region lifted only trial_lift_height) are simulated in
+  # turn on a copy of the world's state, and the first that ends lifted is executed (none: the one lifted
+  # longest). The oracle reads the simulator anyway; this makes it a planner with the world as its model.
+  # 0: the rules' plan, untried.
   trials: 24
   trial_turns: [0.4, -0.4, 0.8, -0.8]  # rad
   trial_lift_height: 0.07  # m

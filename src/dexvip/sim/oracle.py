@@ -40,9 +40,9 @@ landing on a phone's top, a mug turning out of the wrap). So before acting, up t
 are simulated to the episode's end on a copy of the world's state, stepped exactly as the world steps: the
 rules' own plan first, then with each grasp type the region and the body around the centre of mass at each
 wrap pitch, the region with the wanted heading turned either way, and the region lifted less high (the
-``trial_*`` parameters). The first that ends lifted is executed; none lifting, the one lifted longest. The oracle reads
-the simulator anyway (it is privileged by design: a proof of graspability and a demonstrator), so using the
-world as its own model is within its role; a policy never does this.
+``trial_*`` parameters). The first that ends lifted is executed; none lifting, the one lifted longest. The
+oracle reads the simulator anyway (it is privileged by design: a proof of graspability and a demonstrator),
+so using the world as its own model is within its role; a policy never does this.
 
 ``python -m dexvip.sim.oracle`` runs it on an object set over evenly spaced yaws and prints per-object lift
 rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
@@ -376,9 +376,9 @@ class OraclePolicy:
 
     def _candidate_plans(self, physics):
         """Plans (``GraspPlan``, keyframes), most preferred first, no two alike: the rules' own (the region's,
-        or the body's when no heading near the region's wanted one is reachable); then with each
-        grasp type, the region and then the body around the centre of mass at each wrap pitch (the pinch and the
-        cup have one), the region with the wanted heading turned by each of ``trial_turns``, and the region lifted
+        or the body's when no heading near the region's wanted one is reachable); then with each grasp type,
+        the region and then the body around the centre of mass at each wrap pitch (the pinch and the cup have
+        one), the region with the wanted heading turned by each of ``trial_turns``, and the region lifted
         ``trial_lift_height`` only."""
         quantities = self._task.quantities
         asset = self._task.objects.active_asset
@@ -458,7 +458,9 @@ class OraclePolicy:
         toward = float(np.arctan2(to_object[0], to_object[1])) + turn
         # The heading search's axis: the grasp axis turned by ``turn`` (the grasp point stays on the real one).
         cos, sin = np.cos(turn), np.sin(turn)
-        heading_axis = None if axis is None else np.array([cos * axis[0] + sin * axis[1], -sin * axis[0] + cos * axis[1]])
+        heading_axis = None if axis is None else np.array(
+            [cos * axis[0] + sin * axis[1], -sin * axis[0] + cos * axis[1]]
+        )
         offset = self._palm_point(physics, grasp_type, region)
         # Finger pitches tried in turn at each heading.
         if grasp_type is GraspType.CUP:
@@ -579,7 +581,8 @@ class OraclePolicy:
         ramp = lambda start, end: float(np.clip((t - start) / (end - start), 0.0, 1.0))  # noqa: E731
         times, joints = targets
         arm = np.array([np.interp(t, times, joints[:, j]) for j in range(joints.shape[1])])
-        hand = self._hand_targets(plan.grasp_type, ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end))
+        fingers, thumb = ramp(p.fingers_start, p.fingers_end), ramp(p.thumb_start, p.thumb_end)
+        hand = self._hand_targets(plan.grasp_type, fingers, thumb)
         return np.concatenate([arm, hand])
 
 
