@@ -425,15 +425,16 @@ class GraspTask(composer.Task):
         self._object_name = self._objects.active_asset.name
         self._true_aff_local = self._aff_local = self._objects.affordance_points_local()
 
-    def contact_flags(self, sensordata: np.ndarray) -> list[bool]:
-        """Hand–object, object–table and hand–table contact, read from an ``MjData.sensordata`` of this model
-        (the world's, or a scratch copy's)."""
-        return (sensordata[self._contact_adr] > 0.0).tolist()
+    def contact_flags(self, sensordata: np.ndarray) -> tuple[bool, bool, bool, bool, bool]:
+        """Hand–object, object–table and hand–table contact, then ``grasped`` and ``lifted`` (``StepQuantities``),
+        read from an ``MjData.sensordata`` of this model (the world's, or a scratch copy's)."""
+        hand_object, object_table, hand_table = (sensordata[self._contact_adr] > 0.0).tolist()
+        grasped = hand_object and not object_table
+        return hand_object, object_table, hand_table, grasped, grasped and not hand_table
 
     def lifted_in(self, sensordata: np.ndarray) -> bool:
         """``StepQuantities.lifted`` of the state whose ``sensordata`` is given."""
-        hand_object, object_table, hand_table = self.contact_flags(sensordata)
-        return hand_object and not object_table and not hand_table
+        return self.contact_flags(sensordata)[4]
 
     @property
     def actuator_ids(self) -> np.ndarray:
@@ -443,8 +444,7 @@ class GraspTask(composer.Task):
     def _update_quantities(self, physics, render: bool = True) -> None:
         """This step's ``StepQuantities`` and, in a visual world, its frame; ``render=False`` keeps the frame
         already rendered of this same state and redraws only the affordance map (new points, same view)."""
-        hand_object, object_table, hand_table = self.contact_flags(self._mj_sensordata)
-        grasped = hand_object and not object_table
+        hand_object, object_table, hand_table, grasped, lifted = self.contact_flags(self._mj_sensordata)
         touch = self._mj_sensordata[self._touch_adr] > self._config.touch_threshold
         xpos = self._mj_object_xpos.copy()
         aff_points = self._aff_local @ self._mj_object_xmat.T + xpos
@@ -454,7 +454,7 @@ class GraspTask(composer.Task):
         self._quantities = StepQuantities(
             object_name=self._object_name,
             grasped=grasped,
-            lifted=grasped and not hand_table,
+            lifted=lifted,
             hand_object_contact=hand_object,
             object_table_contact=object_table,
             hand_table_contact=hand_table,
