@@ -568,14 +568,14 @@ def _run(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run = describe_run(cfg, HydraConfig.get().runtime.choices.get("experiment"))
     log_run_header(run)
-    trainer = Trainer(cfg, run_dir)
     summary_path = run_dir / "summary.json"
     previous = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    if trainer.frames >= cfg.collector.total_frames and "evaluation" in previous:
-        # A resumed sweep job that finished and was evaluated before: nothing to redo.
-        trainer.close()
+    if cfg.resume and previous.get("frames", 0) >= cfg.collector.total_frames and "evaluation" in previous:
+        # A resumed sweep job that finished and was evaluated before: nothing to redo. Its summary is enough, so
+        # a sweep restored from its archive (results/, without checkpoints) skips the job too.
         print(f"train summary: run already complete and evaluated ({summary_path})")
         return previous["success_rate"]
+    trainer = Trainer(cfg, run_dir)
     try:
         summary = {"run": run, **trainer.train()}
         if cfg.eval.after_training and trainer.frames >= cfg.collector.total_frames:

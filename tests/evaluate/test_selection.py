@@ -4,6 +4,7 @@ after-training evaluation of the chosen checkpoint."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -74,3 +75,10 @@ def test_a_finished_evaluated_run_resumed_is_left_as_it_is(tmp_path):
     assert again.returncode == 0, again.stderr[-2000:]
     assert "already complete and evaluated" in again.stdout
     assert (results.stat().st_mtime_ns, (tmp_path / "summary.json").read_text()) == before
+    # An archived copy (the run without its checkpoints, as results/ keeps it) is skipped on its summary alone.
+    shutil.rmtree(tmp_path / "checkpoints")
+    restored = train(f"hydra.run.dir={tmp_path}", "resume=auto")
+    assert restored.returncode == 0, restored.stderr[-2000:]
+    assert "already complete and evaluated" in restored.stdout
+    assert (results.stat().st_mtime_ns, (tmp_path / "summary.json").read_text()) == before
+    assert not (tmp_path / "checkpoints").exists()
