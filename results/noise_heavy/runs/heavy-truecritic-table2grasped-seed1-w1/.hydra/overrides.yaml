@@ -1,0 +1,11 @@
+- collector.workers=1
+- collector.worlds_per_worker=20
+- collector.update_threads=1
+- eval.after_training=false
+- resume=auto
+- seed=1
+- collector.total_frames=1800000
+- noise=heavy
+- reward.table=2
+- reward.table_while_grasped=true
+- agent.model.critic_inputs=true_state
