@@ -115,6 +115,10 @@ class NoiseConfig:
     # Training only: [start, end] frames over which every source rises from 0 to its value (null: full
     # noise from the first frame, the paper's). Evaluation always applies the full noise.
     ramp_frames: Optional[list[int]] = None
+    # Training only, instead: [low, high] training success rates over which every source rises from 0 to its
+    # value (an exponential mean over ramp_success_episodes episodes; never falls back). Null: off.
+    ramp_success: Optional[list[float]] = None
+    ramp_success_episodes: int = 200
 
 
 @dataclasses.dataclass

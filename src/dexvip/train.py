@@ -441,6 +441,7 @@ class Trainer:
             "lift_rate": float(stats.lifted.mean()) if n else 0.0,
             "grasp_step_rate": float(nxt["grasped"].float().mean()),
             "touch_fraction": float(nxt["touch_fraction"].mean()),
+            **({"noise_scale": float(nxt["noise_scale"].mean())} if "noise_scale" in nxt.keys() else {}),
             "diverged_episodes": int(stats.diverged.sum()),
             **losses,
         }
@@ -538,6 +539,7 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "affordance": cfg.obs.affordance,
         "noise": cfg.noise.name,
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
+        "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
@@ -553,8 +555,11 @@ def log_run_header(run: dict) -> None:
              run["seed"], run["total_frames"])
     log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",
              weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
-    ramp = run["noise_ramp_frames"]
-    noise = run["noise"] + (f" (rising from 0 over frames {ramp[0]}-{ramp[1]})" if ramp and run["noise"] != "none" else "")
+    noise = run["noise"]
+    if noise != "none" and run["noise_ramp_frames"]:
+        noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])
+    elif noise != "none" and run["noise_ramp_success"]:
+        noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
     log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
              ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
     if run["experiment"]:

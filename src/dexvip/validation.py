@@ -80,6 +80,8 @@ def each(limit: Limit, count: int | None = None, nonempty: bool = False) -> Limi
 ORDERED_PAIR = Limit(lambda v: len(v) == 2 and all(map(_is_number, v)) and v[0] <= v[1], "[low, high] with low <= high")
 FRAME_SPAN = Limit(lambda v: len(v) == 2 and all(map(_is_number, v)) and 0 <= v[0] < v[1],
                    "[start, end] with 0 <= start < end")
+RATE_SPAN = Limit(lambda v: len(v) == 2 and all(map(_is_number, v)) and 0 <= v[0] < v[1] <= 1,
+                  "[low, high] with 0 <= low < high <= 1")
 
 
 def optional(limit: Limit) -> Limit:
@@ -131,6 +133,8 @@ RUN_LIMITS: dict[str, Limit] = {
     "noise.freeze_frames": at_least(0),
     "noise.freeze_prob": within(0, 1),
     "noise.ramp_frames": optional(FRAME_SPAN),
+    "noise.ramp_success": optional(RATE_SPAN),
+    "noise.ramp_success_episodes": at_least(1),
     **{f"reward.{term}": FINITE for term in ("succ", "aff", "pose", "touch", "com", "lift", "table")},
     "reward.lift_height": above(0),
     "reward.aff_threshold": at_least(0),

@@ -311,3 +311,79 @@ def test_without_training_frames_there_is_no_ramp_and_a_bad_ramp_is_named():
     assert not any(isinstance(t, NoiseRamp) for t in make_noise_transforms(ramped, "state"))
     with pytest.raises(NoiseConfigError, match="noise.ramp_frames"):
         make_noise_transforms(SimpleNamespace(**{**vars(HEAVY), "ramp_frames": [200, 100]}), "state", frames_per_step=1)
+
+
+def test_a_source_at_zero_scale_changes_nothing_and_draws_nothing():
+    # Before the ramp starts the noisy env is the clean one, and the random stream is untouched, so the
+    # policy's samples (drawn from the same stream) are those of the noise-free run.
+    ramped = SimpleNamespace(**{**vars(HEAVY), "ramp_frames": [64 * 1000, 64 * 2000]})
+    env = TransformedEnv(FakeGraspEnv((64,)), Compose(*make_noise_transforms(ramped, "visual", frames_per_step=64)))
+    torch.manual_seed(0)
+    before = torch.get_rng_state()
+    noisy = rollout(env, 30, value=0.5)
+    assert torch.equal(torch.get_rng_state(), before)
+    clean = clean_rollout((64,), 30, value=0.5)
+    for key in clean.keys(True, True):
+        assert torch.equal(noisy[key], clean[key]), key
+    assert (noisy["next", "noise_scale"] == 0).all()
+
+
+def grasp_steps(ramp, grasped, done):
+    """One step of ``ramp`` for a batch of worlds with these ``grasped`` and ``done`` flags."""
+    n = len(grasped)
+    nxt = TensorDict(grasped=torch.tensor(grasped).reshape(n, 1), done=torch.tensor(done).reshape(n, 1), batch_size=[n])
+    return ramp._step(None, nxt)
+
+
+def test_the_success_ramp_opens_as_training_success_rises_and_never_closes():
+    from dexvip.envs.noise import SuccessNoiseRamp
+
+    ramp = SuccessNoiseRamp(low=0.2, high=0.6, episodes=4, window=3)
+    # Two worlds, 5-step episodes: world 0 grasped at the last 3 steps (a success), world 1 at the last 2.
+    def episode():
+        for t in range(5):
+            out = grasp_steps(ramp, [t >= 2, t >= 3], [t == 4, t == 4])
+        return out
+
+    rate, rates, levels = 0.0, [], []
+    for _ in range(3):
+        out = episode()
+        for success in (1.0, 0.0):
+            rate += (success - rate) / 4
+        rates.append(rate)
+        assert float(ramp.success_rate) == pytest.approx(rate)
+        levels.append(ramp.scale)
+        assert torch.equal(out["noise_scale"], torch.full((2, 1), ramp.scale))
+    # The mean over episodes after 1, 2, 3 episode pairs: 0.19, 0.29, 0.35; the noise rises from low = 0.2.
+    assert rates == pytest.approx([0.1875, 0.29296875, 0.3522949], abs=1e-6)
+    assert levels == pytest.approx([0.0, (rates[1] - 0.2) / 0.4, (rates[2] - 0.2) / 0.4])
+    # Failures lower the success rate but not the noise.
+    for t in range(5):
+        grasp_steps(ramp, [False, False], [t == 4, t == 4])
+    assert float(ramp.success_rate) < rate and ramp.scale == levels[-1]
+    # Steady success takes it to full noise; the state dict carries it into a resumed run.
+    for _ in range(10):
+        for t in range(5):
+            grasp_steps(ramp, [True, True], [t == 4, t == 4])
+    assert ramp.scale == 1.0
+    resumed = SuccessNoiseRamp(low=0.2, high=0.6, episodes=4, window=3)
+    resumed.load_state_dict(ramp.state_dict())
+    assert resumed.scale == 1.0 and float(resumed.success_rate) == float(ramp.success_rate)
+
+
+def test_the_success_ramp_scales_the_sources_and_is_for_training_only():
+    from dexvip.envs.noise import SuccessNoiseRamp
+
+    gated = SimpleNamespace(**{**vars(HEAVY), "ramp_success": [0.1, 0.3], "ramp_success_episodes": 50})
+    transforms = make_noise_transforms(gated, "state", frames_per_step=64, success_window=50)
+    ramp = transforms[0]
+    assert isinstance(ramp, SuccessNoiseRamp) and all(t.ramp_scale == 0.0 for t in transforms[1:])
+    ramp.level.fill_(0.5)
+    assert all(t.ramp_scale == 0.5 for t in transforms[1:])
+    assert not any(isinstance(t, SuccessNoiseRamp) for t in make_noise_transforms(gated, "state"))
+    both = SimpleNamespace(**{**vars(gated), "ramp_frames": [0, 100]})
+    with pytest.raises(NoiseConfigError, match="ramp_frames and noise.ramp_success"):
+        make_noise_transforms(both, "state", frames_per_step=64, success_window=50)
+    with pytest.raises(NoiseConfigError, match="noise.ramp_success"):
+        make_noise_transforms(SimpleNamespace(**{**vars(gated), "ramp_success": [0.3, 0.1]}), "state",
+                              frames_per_step=64, success_window=50)

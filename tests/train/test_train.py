@@ -122,6 +122,21 @@ def test_the_noise_ramp_counts_every_collector_process_frames_into_the_checkpoin
 
 
 @pytest.mark.slow
+def test_before_the_success_ramp_opens_a_noisy_run_is_the_noise_free_run(tmp_path):
+    runs = {"none": ["noise=none"], "gated": ["noise=heavy", "noise.ramp_success=[0.5,1.0]"]}
+    rows, output = {}, {}
+    for name, overrides in runs.items():
+        result = train(f"hydra.run.dir={tmp_path / name}", "collector.workers=2", "collector.frames_per_batch=400",
+                       "collector.total_frames=800", "eval.after_training=false", *overrides)
+        assert result.returncode == 0, result.stderr[-2000:]
+        rows[name], output[name] = [data_fields(r) for r in records(tmp_path / name)], result.stdout + result.stderr
+    assert "noise=heavy (rising from 0 as training success goes from 0.5 to 1)" in output["gated"]
+    assert [r.pop("noise_scale") for r in rows["gated"]] == [0.0, 0.0]
+    # Bit for bit: the noise transforms drew nothing, so the policy sampled what the noise-free run sampled.
+    assert rows["gated"] == rows["none"]
+
+
+@pytest.mark.slow
 def test_seed_range_makes_one_run_per_seed_with_different_results(tmp_path):
     result = train("seed=0..1", f"hydra.sweep.dir={tmp_path}", "eval.after_training=false", "collector.total_frames=200")
     assert result.returncode == 0, result.stderr[-2000:]

@@ -106,10 +106,12 @@ def make_env_transforms(cfg, normalize: bool, training_frames_per_step: int | No
     """The transforms ``make_env`` puts on its base env (noise-free copies for a true-state critic, noise,
     normalisation, episode reward and length), for envs built around ``make_base_env`` directly (evaluation:
     rescaled or reweighted objects, in process). A training env passes ``training_frames_per_step`` (training
-    frames per step of this env), which ``noise.ramp_frames`` counts in; without it the noise is full."""
+    frames per step of this env), which ``noise.ramp_frames`` counts in; without it there is no curriculum and the
+    noise is full."""
     copied = true_state_keys(cfg)
     transforms = [true_state_copy(copied)] if copied else []
-    transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step)
+    transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
+                                        success_window=cfg.eval.success_window)
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy

@@ -19,9 +19,11 @@ reproducible noise.
 Place these transforms directly on the raw env, before any normalisation (``VecNormV2``): the noise scales
 are in physical units (metres, radians, pixel levels, action units).
 
-A training curriculum: :class:`NoiseRamp`, placed before the noise transforms, scales every source (its
-standard deviations, pixel amplitude and freeze probability) from 0 to its configured value over a span of
-training frames (``noise.ramp_frames``); evaluation builds no ramp and always sees the full noise.
+Two training curricula, placed before the noise transforms, scale every source (its standard deviations,
+pixel amplitude and freeze probability) from 0 to its configured value: :class:`NoiseRamp` over a span of
+training frames (``noise.ramp_frames``), :class:`SuccessNoiseRamp` as training success rises
+(``noise.ramp_success``). At zero scale a source draws nothing, so until its noise starts a run is the
+noise-free run. Evaluation builds no curriculum and always sees the full noise.
 
 The noise-free values: :func:`true_state_copy`, placed before the noise transforms, keeps a copy of every
 observation they may change (``NOISED_KEYS``) under ``true_<key>``; a critic that reads the true state (an
@@ -84,7 +86,30 @@ def _unbounded_specs(observation_spec: Composite, keys: list) -> Composite:
     return observation_spec
 
 
-class NoiseRamp(Transform):
+class _NoiseSchedule(Transform):
+    """A training curriculum: the share ``scale`` in [0, 1] of the configured noise that applies now, read by
+    every noise transform after it. Every reset and step also writes it as ``noise_scale`` (one per world),
+    so the training logs show the noise each batch was collected under."""
+
+    scale_key = "noise_scale"
+
+    @property
+    def scale(self) -> float:
+        raise NotImplementedError
+
+    def _write_scale(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict.set(self.scale_key, torch.full((*tensordict.batch_size, 1), self.scale))
+        return tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._write_scale(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.scale_key] = Unbounded(shape=(*observation_spec.shape, 1), device=observation_spec.device)
+        return observation_spec
+
+
+class NoiseRamp(_NoiseSchedule):
     """The share of the configured noise that applies now: 0 up to ``start`` training frames, rising linearly
     to 1 at ``end``, 1 after. It counts the env's steps (a persistent buffer, so checkpoints hold it and a
     resumed run continues the ramp); a step of this process's env is ``frames_per_step`` training frames (its
@@ -107,10 +132,60 @@ class NoiseRamp(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         self.steps += 1
-        return next_tensordict
+        return self._write_scale(next_tensordict)
+
+
+class SuccessNoiseRamp(_NoiseSchedule):
+    """The share of the configured noise that the policy has earned: 0 until the success rate of this process's
+    recent training episodes reaches ``low``, rising linearly to 1 at ``high``; it never falls back, so a
+    policy that struggles once the noise is on keeps training under it. An episode succeeds as training success
+    counts it: ``grasped`` at each of its last ``window`` steps. The success rate is an exponential mean over
+    episodes of horizon ``episodes``; it and the share are persistent buffers (checkpoints hold them, a resumed
+    run continues). Each collector process judges its own worlds' episodes, as each counts its own normaliser
+    statistics.
+
+    Performance-gated noise, as automatic domain randomisation widens its ranges when the policy succeeds: the
+    noise comes once a grasp has been found and then stays (the paper trains under full noise throughout)."""
+
+    def __init__(self, low: float, high: float, episodes: int, window: int):
+        if not 0 <= low < high <= 1:
+            raise NoiseConfigError(f"noise.ramp_success must be [low, high] with 0 <= low < high <= 1, got [{low}, {high}]")
+        if int(episodes) != episodes or episodes < 1:
+            raise NoiseConfigError(f"noise.ramp_success_episodes must be a positive integer, got {episodes}")
+        super().__init__()
+        self.low, self.high, self.episodes, self.window = float(low), float(high), int(episodes), int(window)
+        self.register_buffer("success_rate", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("level", torch.zeros((), dtype=torch.float64))
+        # Each world's current run of grasped steps; not persistent: a resumed run starts new episodes.
+        self._grasped_steps: torch.Tensor | None = None
+
+    @property
+    def scale(self) -> float:
+        return float(self.level)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        return tensordict_reset
+        reset = tensordict.get("_reset", None) if tensordict is not None else None
+        if self._grasped_steps is not None and reset is not None:
+            self._grasped_steps = torch.where(reset.reshape(self._grasped_steps.shape), 0, self._grasped_steps)
+        else:
+            self._grasped_steps = None
+        return super()._reset(tensordict, tensordict_reset)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        grasped = next_tensordict.get("grasped").reshape(-1)
+        steps = self._grasped_steps if self._grasped_steps is not None else torch.zeros(grasped.shape, dtype=torch.long)
+        steps = torch.where(grasped, steps + 1, 0)
+        done = next_tensordict.get("done").reshape(-1)
+        if done.any():
+            rate = float(self.success_rate)
+            for success in (steps[done] >= self.window).tolist():
+                rate += (float(success) - rate) / self.episodes
+            self.success_rate.fill_(rate)
+            earned = min(1.0, max(0.0, (rate - self.low) / (self.high - self.low)))
+            self.level.fill_(max(float(self.level), earned))
+            steps = torch.where(done, 0, steps)
+        self._grasped_steps = steps
+        return self._write_scale(next_tensordict)
 
 
 class _RampedNoise:
@@ -127,6 +202,12 @@ class _RampedNoise:
         ramp = getattr(self, "_ramp", [])
         return ramp[0].scale if ramp else 1.0
 
+    @property
+    def silent(self) -> bool:
+        """At zero scale a source changes nothing and draws no random numbers, so a run whose noise has not
+        started is the noise-free run (the same random stream for the policy and the worlds)."""
+        return self.ramp_scale == 0.0
+
 
 class ProprioceptiveNoise(_RampedNoise, Transform):
     """Additive zero-mean Gaussian noise of standard deviation ``std`` on ``joint_pos`` and ``joint_vel``.
@@ -142,6 +223,8 @@ class ProprioceptiveNoise(_RampedNoise, Transform):
         self.std = float(std)
 
     def _apply_transform(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.silent:
+            return obs
         return obs + self.std * self.ramp_scale * torch.randn_like(obs)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
@@ -165,6 +248,8 @@ class ActuationNoise(_RampedNoise, Transform):
         self.std = float(std)
 
     def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
+        if self.silent:
+            return action
         return (action + self.std * self.ramp_scale * torch.randn_like(action)).clamp(-1.0, 1.0)
 
 
@@ -184,6 +269,8 @@ class PerceptionNoise(_RampedNoise, Transform):
         if rgb.dtype != torch.uint8:
             raise NoiseConfigError(f"PerceptionNoise expects a uint8 'rgb' observation, got {rgb.dtype}")
         amplitude = round(self.amplitude * self.ramp_scale)
+        if amplitude == 0:
+            return rgb
         noise = torch.randint(-amplitude, amplitude + 1, rgb.shape, dtype=torch.int16, device=rgb.device)
         return (rgb.to(torch.int16) + noise).clamp(0, 255).to(torch.uint8)
 
@@ -237,12 +324,17 @@ class TrackingNoise(_RampedNoise, Transform):
 
     def _draw_freezes(self, batch_shape: torch.Size, device: torch.device) -> torch.Tensor:
         """Frames to freeze after a fresh emission: ``freeze_frames`` with probability ``freeze_prob``, else 0."""
+        if self.silent:
+            return torch.zeros(batch_shape, dtype=torch.long, device=device)
         starts = torch.rand(batch_shape, device=device) < self.freeze_prob * self.ramp_scale
         return starts.long() * self.freeze_frames
 
     def _emit(self, next_tensordict: TensorDictBase, held: torch.Tensor) -> torch.Tensor:
         """Write the emitted points (held ones where ``held``, fresh noisy ones elsewhere) and the distances."""
         clean = next_tensordict.get("aff_points")
+        if self.silent:  # the env's own points and distances pass untouched
+            self._held_points = clean
+            return clean
         fresh = clean + self.std * self.ramp_scale * torch.randn_like(clean)
         points = torch.where(held[..., None, None], self._held_points, fresh)
         self._held_points = points
@@ -279,7 +371,28 @@ class TrackingNoise(_RampedNoise, Transform):
         return _unbounded_specs(observation_spec, self.out_keys)
 
 
-def make_noise_transforms(noise_cfg: Any, obs: str, frames_per_step: int | None = None) -> list[Transform]:
+def _training_schedule(noise_cfg: Any, frames_per_step: int | None, success_window: int | None) -> _NoiseSchedule | None:
+    """The curriculum ``noise_cfg`` asks for in training (``ramp_frames`` or ``ramp_success``), if any."""
+    ramp_frames = getattr(noise_cfg, "ramp_frames", None)
+    ramp_success = getattr(noise_cfg, "ramp_success", None)
+    if frames_per_step is None or not (ramp_frames or ramp_success):
+        return None
+    if ramp_frames and ramp_success:
+        raise NoiseConfigError("noise.ramp_frames and noise.ramp_success are both set: choose one curriculum")
+    if ramp_frames:
+        if len(ramp_frames) != 2:
+            raise NoiseConfigError(f"noise.ramp_frames must be [start, end] training frames, got {list(ramp_frames)}")
+        return NoiseRamp(ramp_frames[0], ramp_frames[1], frames_per_step)
+    if len(ramp_success) != 2:
+        raise NoiseConfigError(f"noise.ramp_success must be [low, high] training success rates, got {list(ramp_success)}")
+    if success_window is None:
+        raise NoiseConfigError("noise.ramp_success needs the training success window (eval.success_window)")
+    return SuccessNoiseRamp(ramp_success[0], ramp_success[1], noise_cfg.ramp_success_episodes, success_window)
+
+
+def make_noise_transforms(
+    noise_cfg: Any, obs: str, frames_per_step: int | None = None, success_window: int | None = None
+) -> list[Transform]:
     """The noise transforms enabled in ``noise_cfg``, for observation type ``obs`` ("state" or "visual").
 
     ``noise_cfg`` has the fields ``proprio_std``, ``action_std``, ``pixel_amplitude``, ``tracking_std``,
@@ -287,8 +400,10 @@ def make_noise_transforms(noise_cfg: Any, obs: str, frames_per_step: int | None 
     when it has Gaussian noise or freezes (``freeze_frames`` and ``freeze_prob`` both non-zero). Perception
     noise is only built for ``obs="visual"`` (the state observation has no image).
 
-    Training passes ``frames_per_step`` (training frames per step of this env): with ``noise_cfg.ramp_frames``
-    set, a :class:`NoiseRamp` then comes first and scales the others. Evaluation passes None: full noise.
+    Training passes ``frames_per_step`` (training frames per step of this env) and ``success_window`` (the
+    training success window, steps): with ``noise_cfg.ramp_frames`` set, a :class:`NoiseRamp` then comes first
+    and scales the others; with ``noise_cfg.ramp_success``, a :class:`SuccessNoiseRamp`. Evaluation passes
+    None: full noise.
     """
     if obs not in OBS_TYPES:
         raise NoiseConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
@@ -308,11 +423,8 @@ def make_noise_transforms(noise_cfg: Any, obs: str, frames_per_step: int | None 
                 freeze_prob=noise_cfg.freeze_prob if freezes else 0.0,
             )
         )
-    ramp_frames = getattr(noise_cfg, "ramp_frames", None)
-    if transforms and ramp_frames and frames_per_step is not None:
-        if len(ramp_frames) != 2:
-            raise NoiseConfigError(f"noise.ramp_frames must be [start, end] training frames, got {list(ramp_frames)}")
-        ramp = NoiseRamp(ramp_frames[0], ramp_frames[1], frames_per_step)
+    ramp = _training_schedule(noise_cfg, frames_per_step, success_window) if transforms else None
+    if ramp is not None:
         for transform in transforms:
             transform.set_ramp(ramp)
         transforms.insert(0, ramp)
