@@ -5,6 +5,8 @@ defaults:
   - obs: state
   - objects: quick
   - noise: none
+  # After the noise: how it starts in training (the paper's full noise, or a curriculum).
+  - noise_schedule: full
   - reward: full
   # After the groups it sets: a method chooses the reward unless the command line does.
   - method: dexvip

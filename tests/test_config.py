@@ -59,6 +59,15 @@ def test_the_paper_experiment_has_no_shaping_and_the_quickstart_names_its_own():
     assert (quick.reward.succ, quick.reward.aff, quick.reward.pose) == (1.0, 1.0, 0.0)
 
 
+def test_the_quickstart_starts_the_noise_once_the_policy_grasps_and_the_paper_from_the_first_frame():
+    quick = compose_config("noise=heavy")
+    assert quick.noise.name == "heavy" and list(quick.noise.ramp_success) == [0.1, 0.3]
+    assert quick.noise.proprio_std == compose_config("experiment=paper", "noise=heavy").noise.proprio_std
+    for overrides in (["experiment=paper"], ["noise_schedule=full"], ["noise.ramp_success=null"]):
+        cfg = compose_config("noise=heavy", *overrides)
+        assert cfg.noise.ramp_success is None and cfg.noise.ramp_frames is None, overrides
+
+
 def test_seed_ranges_expand_into_a_multirun():
     assert expand_ranges(["seed=0..3", "noise=heavy"]) == ["--multirun", "seed=0,1,2,3", "noise=heavy"]
     assert expand_ranges(["-m", "seed=2..3"]) == ["-m", "seed=2,3"]
@@ -76,7 +85,9 @@ def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation(
     quick = compose_config("experiment=quickstart", "method=graff")
     compare = compose_config("experiment=cpu_compare", "method=graff")
     assert compare.reward == quick.reward and compare.env == quick.env and compare.agent == quick.agent
-    assert compare.objects == quick.objects and compare.shaping == quick.shaping and compare.noise == quick.noise
+    assert compare.objects == quick.objects and compare.shaping == quick.shaping
+    # The comparison keeps the paper's full noise from the first frame, as its protocol was fixed.
+    assert compare.noise.ramp_success is None and {**compare.noise, "ramp_success": None} == {**quick.noise, "ramp_success": None}
     assert (compare.collector.workers, compare.collector.worlds_per_worker) == (2, 10)
     assert compare.collector.total_frames == 1_200_000 and compare.resume == "auto"
     assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)

@@ -9,9 +9,12 @@
 #   highest success on 10 validation episodes per object at yaws between the test yaws (eval.select_from):
 #   the quickstart's success fluctuates by 0.1-0.3 between 100k-frame windows late in training;
 # - the paper's protocol on 20 test episodes per object (not 100) at yaws spread over [0°, 180°];
-# - run folders named for method, reward, noise and seed, so a restarted sweep resumes each in place.
+# - run folders named for method, reward, noise and seed, so a restarted sweep resumes each in place;
+# - the paper's full noise from the first frame (noise_schedule=full), as the protocol was fixed before the
+#   quickstart's noise curriculum existed.
 defaults:
   - quickstart
+  - override /noise_schedule: full
 
 collector:
   total_frames: 1200000

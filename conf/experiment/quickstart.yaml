@@ -10,6 +10,8 @@
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;
 # - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift, R_table and a 10% touch gate;
+# - noise_schedule=success (conf/noise_schedule/success.yaml): under noise=light or heavy, the noise starts
+#   once the policy grasps (noise_schedule=full: the paper's, from the first frame);
 # - two collector processes of 10 worlds each (one per core), and a PPO update on two threads while they wait;
 # - two observations beyond the paper's: the actuator targets and the tracked affordance points;
 # - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
@@ -19,6 +21,7 @@ defaults:
   - override /objects: quick
   - override /obs: state
   - override /shaping: cpu
+  - override /noise_schedule: success
 
 env:
   action_mode: relative

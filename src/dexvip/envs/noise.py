@@ -378,7 +378,8 @@ def _training_schedule(noise_cfg: Any, frames_per_step: int | None, success_wind
     if frames_per_step is None or not (ramp_frames or ramp_success):
         return None
     if ramp_frames and ramp_success:
-        raise NoiseConfigError("noise.ramp_frames and noise.ramp_success are both set: choose one curriculum")
+        raise NoiseConfigError("noise.ramp_frames and noise.ramp_success are both set (noise_schedule=success sets "
+                               "the second): choose one, e.g. noise_schedule=full noise.ramp_frames=[start,end]")
     if ramp_frames:
         if len(ramp_frames) != 2:
             raise NoiseConfigError(f"noise.ramp_frames must be [start, end] training frames, got {list(ramp_frames)}")
