@@ -1,5 +1,7 @@
 # @package _global_
 # The paper's: in training every noise source is at its configured value from the first frame.
+noise_schedule:
+  name: full
 noise:
   # [start, end] training frames over which every source rises from 0 to its value (null: off).
   ramp_frames: null

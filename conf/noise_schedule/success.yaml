@@ -6,6 +6,8 @@
 # Evaluation always applies the full noise. Why: under full noise from the first frame the quickstart's
 # shaping often settles on the hand hovering off the table before any grasp is found
 # (results/noise_heavy.md); a policy that grasps keeps learning once the noise comes.
+noise_schedule:
+  name: success
 noise:
   ramp_frames: null
   ramp_success: [0.1, 0.3]

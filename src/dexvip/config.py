@@ -143,6 +143,13 @@ class RewardConfig:
 
 
 @dataclasses.dataclass
+class NoiseScheduleConfig:
+    """How the noise starts in training (``conf/noise_schedule/``; the values it sets are in ``noise``)."""
+
+    name: str = MISSING
+
+
+@dataclasses.dataclass
 class ShapingConfig:
     """Which shaping the run adds to its method's reward (``conf/shaping/``; the weights it sets are in ``reward``)."""
 
@@ -285,6 +292,7 @@ class Config:
     obs: ObsConfig = field(default_factory=ObsConfig)
     objects: ObjectsConfig = field(default_factory=ObjectsConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    noise_schedule: NoiseScheduleConfig = field(default_factory=NoiseScheduleConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     shaping: ShapingConfig = field(default_factory=ShapingConfig)
     method: MethodConfig = field(default_factory=MethodConfig)

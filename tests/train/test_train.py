@@ -315,10 +315,10 @@ def test_a_signal_stops_a_multirun_before_its_next_job(tmp_path):
 
 def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
     settings = preset_settings("quickstart")
-    assert settings[:3] == ["objects=quick", "obs=state", "shaping=cpu"]
+    assert settings[:4] == ["objects=quick", "obs=state", "shaping=cpu", "noise_schedule=success"]
     cfg = compose_config()
-    assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name) == ("quick", "state", "cpu")
-    for setting in settings[3:]:
+    assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name, cfg.noise_schedule.name) == ("quick", "state", "cpu", "success")
+    for setting in settings[4:]:
         key, value = setting.split("=", 1)
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
@@ -333,9 +333,13 @@ def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
     assert "agent.ppo.lr=0.0001" in settings and "checkpoint_interval=100000" in settings
     assert "checkpoint_interval=200000" not in settings
     cfg = compose_config("experiment=cpu_compare")
+    assert "noise_schedule=full" in settings and "noise_schedule=success" not in settings
     for setting in settings[3:]:
         key, value = setting.split("=", 1)
         if key.startswith("hydra."):
+            continue
+        if key == "noise_schedule":  # a group choice: its option's name
+            assert cfg.noise_schedule.name == value
             continue
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
