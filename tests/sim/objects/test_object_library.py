@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import logging
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -129,10 +132,22 @@ def test_generate_is_deterministic(tmp_path):
     assert first == second
 
 
+def _without_avx512() -> dict[str, str]:
+    """The environment for a numpy that skips its AVX-512 kernels, where this CPU has them: they round some
+    sums differently from the AVX2 ones, which moves a few generated hulls and affordance points (seen on an
+    AMD EPYC with AVX-512: 5 of the 27 objects). The committed assets are the AVX2 kernels' output."""
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    avx512 = [name for name in __cpu_dispatch__ if __cpu_features__.get(name) and (name.startswith("AVX512") or name == "X86_V4")]
+    return {**os.environ, **({"NPY_DISABLE_CPU_FEATURES": " ".join(avx512)} if avx512 else {})}
+
+
 def test_committed_assets_match_generator(tmp_path):
     committed = library_dir() / loader.GENERATED_SUBDIR
     assert committed.is_dir(), f"run: python -m dexvip.sim.objects generate (missing {committed})"
-    assert cli.main(["generate", "--out", str(tmp_path)]) == 0
+    generate = [sys.executable, "-m", "dexvip.sim.objects", "generate", "--out", str(tmp_path)]
+    result = subprocess.run(generate, env=_without_avx512(), capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
     generated, stored = _tree(tmp_path), _tree(committed)
     assert sorted(stored) == sorted(generated)
     differing = sorted(path for path in generated if generated[path] != stored[path])
