@@ -132,27 +132,37 @@ def test_generate_is_deterministic(tmp_path):
     assert first == second
 
 
-def _without_avx512() -> dict[str, str]:
-    """The environment for a numpy that skips its AVX-512 kernels, where this CPU has them: they round some
-    sums differently from the AVX2 ones, which moves a few generated hulls and affordance points (seen on an
-    AMD EPYC with AVX-512: 5 of the 27 objects). The committed assets are the AVX2 kernels' output."""
+def _avx512_features() -> list[str]:
+    """numpy's AVX-512 kernel sets this CPU has (empty on CPUs without AVX-512)."""
     from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
 
-    avx512 = [name for name in __cpu_dispatch__ if __cpu_features__.get(name) and (name.startswith("AVX512") or name == "X86_V4")]
-    return {**os.environ, **({"NPY_DISABLE_CPU_FEATURES": " ".join(avx512)} if avx512 else {})}
+    return [name for name in __cpu_dispatch__ if __cpu_features__.get(name) and (name.startswith("AVX512") or name == "X86_V4")]
 
 
-def test_committed_assets_match_generator(tmp_path):
+def _assert_matches_committed(out) -> None:
     committed = library_dir() / loader.GENERATED_SUBDIR
     assert committed.is_dir(), f"run: python -m dexvip.sim.objects generate (missing {committed})"
-    generate = [sys.executable, "-m", "dexvip.sim.objects", "generate", "--out", str(tmp_path)]
-    result = subprocess.run(generate, env=_without_avx512(), capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-2000:]
-    generated, stored = _tree(tmp_path), _tree(committed)
+    generated, stored = _tree(out), _tree(committed)
     assert sorted(stored) == sorted(generated)
     differing = sorted(path for path in generated if generated[path] != stored[path])
     assert not differing, f"assets/objects/generated is stale; regenerate it: {differing[:5]}"
     assert sum(len(data) for data in stored.values()) < 5_000_000
+
+
+def test_committed_assets_match_generator(tmp_path):
+    assert cli.main(["generate", "--out", str(tmp_path)]) == 0
+    _assert_matches_committed(tmp_path)
+
+
+@pytest.mark.skipif(not _avx512_features(), reason="this CPU has no AVX-512 kernels to switch off")
+def test_generator_is_the_same_without_avx512_kernels(tmp_path):
+    """numpy's AVX-512 float64 cos/sin/pow differ from the C library's in the last bit, enough to change a hull's
+    triangulation (5 of the 27 objects, before the shapes used the C library's): the output must not depend on it."""
+    generate = [sys.executable, "-m", "dexvip.sim.objects", "generate", "--out", str(tmp_path)]
+    without = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(_avx512_features())}
+    result = subprocess.run(generate, env=without, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    _assert_matches_committed(tmp_path)
 
 
 def test_library_object_loads_from_assets_as_built():

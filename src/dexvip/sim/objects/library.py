@@ -24,6 +24,7 @@ Conventions shared by all builders:
 from __future__ import annotations
 
 import dataclasses
+import math
 import zlib
 from collections.abc import Callable
 
@@ -100,7 +101,7 @@ def _vessel(
 
 _BAR_SIDES, _BAR_EXPONENT = 12, 3.0
 # Flat-to-flat thickness of a bar's cross-section over its nominal superellipse height.
-_BAR_FLAT = float(np.cos(np.pi / _BAR_SIDES) ** (2.0 / _BAR_EXPONENT))
+_BAR_FLAT = math.pow(math.cos(math.pi / _BAR_SIDES), 2.0 / _BAR_EXPONENT)
 
 
 def _lying_bar(xs, widths, thicknesses, bottoms) -> list[np.ndarray]:
@@ -164,8 +165,8 @@ def flashlight() -> Design:
     barrel, flare, head = shapes.tube(path, Z, diameters, diameters, n=16)
     head = np.vstack([flare, head])  # one convex piece (the radius grows, then stays): one support at the head
     button = shapes.box((-0.01, -0.006, 0.017), (0.01, 0.006, 0.0215))
-    bottom_drop = 0.5 * (diameters[-1] - diameters[0]) * np.cos(np.pi / 16)
-    tilt = -np.arctan2(bottom_drop, path[2][0] - path[0][0])  # level the tail and the head's inner rim
+    bottom_drop = 0.5 * (diameters[-1] - diameters[0]) * math.cos(math.pi / 16)
+    tilt = -math.atan2(bottom_drop, path[2][0] - path[0][0])  # level the tail and the head's inner rim
     design.add("body", *(shapes.rotate_y(part, tilt) for part in (barrel, button)))
     design.add("head", shapes.rotate_y(head, tilt))
     return design
@@ -308,7 +309,7 @@ def toothbrush() -> Design:
 def toothpaste() -> Design:
     """Toothpaste tube lying flat along x: round (3.8 x 3.4 cm) at the cap end (+x), crimped flat (5 cm) at -x."""
     design = Design(region="body")
-    axis_z = 0.017 * np.cos(np.pi / 16)  # puts the round end's flat underside (16-gon) on the table
+    axis_z = 0.017 * math.cos(math.pi / 16)  # puts the round end's flat underside (16-gon) on the table
     round_end = shapes.section((0.06, 0.0, axis_z), Y, Z, 0.038, 0.034, n=16)
     flat_end = shapes.box((-0.1, -0.025, 0.0), (-0.1, 0.025, 0.004))[[0, 1, 4, 5]]
     design.add("body", np.vstack([round_end, flat_end]))
@@ -455,7 +456,7 @@ def wrench() -> Design:
     design = Design(region="handle")
     center_x, radius, gap, throat_x = -0.09, 0.022, 0.0065, -0.088
     angles = np.linspace(0.0, 2.0 * np.pi, 48, endpoint=False)
-    rim = np.column_stack([center_x + radius * np.cos(angles), radius * np.sin(angles)])
+    rim = np.column_stack([center_x + radius * shapes.cos(angles), radius * shapes.sin(angles)])
     half_chord = np.sqrt(radius**2 - gap**2)  # where the jaw faces y = +-gap meet the head's outline
     for sign in (1.0, -1.0):
         corners = [(center_x - half_chord, sign * gap), (center_x + half_chord, sign * gap)]

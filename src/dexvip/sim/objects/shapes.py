@@ -7,16 +7,43 @@ segment of a swept tube, sector of a vessel wall); ``asset.convex_piece`` turns 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 import trimesh
+
+
+# numpy evaluates float64 cos, sin and power with its own SIMD kernels on CPUs with AVX-512 and with the C
+# library's functions elsewhere; the two differ in the last bit, which is enough to change a hull's
+# triangulation. The shapes evaluate them with the C library's functions (Python's math) on every CPU, so the
+# generated assets do not depend on the machine that generates them.
+def _elementwise(function, *arrays) -> np.ndarray:
+    """``function`` of Python floats applied element by element over the broadcast ``arrays``, as float64."""
+    broadcast = np.broadcast_arrays(*(np.asarray(array, dtype=np.float64) for array in arrays))
+    values = [function(*args) for args in zip(*(array.ravel().tolist() for array in broadcast))]
+    return np.array(values, dtype=np.float64).reshape(broadcast[0].shape)
+
+
+def cos(angles) -> np.ndarray:
+    """Cosine of ``angles`` (radians), the C library's on every CPU."""
+    return _elementwise(math.cos, angles)
+
+
+def sin(angles) -> np.ndarray:
+    """Sine of ``angles`` (radians), the C library's on every CPU."""
+    return _elementwise(math.sin, angles)
+
+
+def power(base, exponent) -> np.ndarray:
+    """``base ** exponent`` element by element, the C library's on every CPU."""
+    return _elementwise(math.pow, base, exponent)
 
 
 def ellipse(radius_x: float, radius_y: float, z: float, n: int, center=(0.0, 0.0)) -> np.ndarray:
     """(n, 3) points on a horizontal ellipse at height ``z``; a half-step phase puts an edge (not a vertex) at -y."""
     angles = 2.0 * np.pi * (np.arange(n) + 0.5) / n
     return np.column_stack(
-        [center[0] + radius_x * np.cos(angles), center[1] + radius_y * np.sin(angles), np.full(n, z)]
+        [center[0] + radius_x * cos(angles), center[1] + radius_y * sin(angles), np.full(n, z)]
     )
 
 
@@ -71,10 +98,13 @@ def capsule(start, end, radius: float, subdivisions: int = 1) -> np.ndarray:
 def _superellipse(width: float, height: float, n: int, exponent: float) -> np.ndarray:
     """(n, 2) points of |u/a|^p + |v/b|^p = 1 (p = 2: ellipse, larger p: rounded rectangle); flat edge at -v."""
     angles = 2.0 * np.pi * np.arange(n) / n - np.pi / 2.0 + np.pi / n
-    cos, sin = np.cos(angles), np.sin(angles)
-    power = 2.0 / exponent
+    cosine, sine = cos(angles), sin(angles)
+    exponent_uv = 2.0 / exponent
     return np.column_stack(
-        [0.5 * width * np.sign(cos) * np.abs(cos) ** power, 0.5 * height * np.sign(sin) * np.abs(sin) ** power]
+        [
+            0.5 * width * np.sign(cosine) * power(np.abs(cosine), exponent_uv),
+            0.5 * height * np.sign(sine) * power(np.abs(sine), exponent_uv),
+        ]
     )
 
 
@@ -131,7 +161,7 @@ def wall_sectors(
                 for angles, r in ((outer, radius), (inner, radius - thickness)):
                     points.append(
                         np.column_stack(
-                            [center[0] + r * np.cos(angles), center[1] + r * np.sin(angles), np.full(len(angles), z)]
+                            [center[0] + r * cos(angles), center[1] + r * sin(angles), np.full(len(angles), z)]
                         )
                     )
             pieces.append(np.vstack(points))
@@ -157,6 +187,6 @@ def ring_sectors(
 
 def rotate_y(points: np.ndarray, angle: float) -> np.ndarray:
     """Rotate points about the y axis by ``angle`` radians (right-handed: +x turns toward -z)."""
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = math.cos(angle), math.sin(angle)
     rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
     return np.asarray(points, float) @ rotation.T
