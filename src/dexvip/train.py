@@ -25,6 +25,7 @@ import logging
 import random
 import signal
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -520,9 +521,10 @@ def preset_settings(experiment: str) -> list[str]:
 REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table")
 
 
-def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
+def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[str] = ()) -> dict:
     """What this run is: method, reward terms with their weights and gates, shaping, objects, action mode,
-    observations, noise, critic and frame budget (printed at start, kept in ``summary.json``)."""
+    observations, noise, critic, frame budget and the command line's overrides (printed at start, kept in
+    ``summary.json``)."""
     reward = cfg.reward
     return {
         "method": cfg.method.name,
@@ -543,12 +545,14 @@ def describe_run(cfg: DictConfig, experiment: str | None) -> dict:
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
+        "overrides": list(overrides),
         "code_version": paths.code_version(),
     }
 
 
 def log_run_header(run: dict) -> None:
-    """The run's description in a few lines, and what its experiment preset sets."""
+    """The run's description in a few lines, what its experiment preset sets and what the command line changes
+    (which wins over the preset: e.g. one noise source's sigma set to 0 under ``noise=heavy``)."""
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
@@ -565,13 +569,15 @@ def log_run_header(run: dict) -> None:
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")
+    log.info("command line (over the preset): %s", " ".join(run["overrides"]) or "nothing")
 
 
 def _run(cfg: DictConfig) -> float:
     if under_scheduler():
         start_resource_tracker_deaf_to_requeue()
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    run = describe_run(cfg, HydraConfig.get().runtime.choices.get("experiment"))
+    hydra = HydraConfig.get()
+    run = describe_run(cfg, hydra.runtime.choices.get("experiment"), hydra.overrides.task)
     log_run_header(run)
     summary_path = run_dir / "summary.json"
     previous = json.loads(summary_path.read_text()) if summary_path.is_file() else {}

@@ -64,6 +64,9 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
     assert run["reward_weights"] == {"succ": 1.0, "aff": 1.0, "pose": 1.0, "touch": 1.0}
     assert (run["objects"], run["action_mode"], run["total_frames"]) == (["mug_standin"], "absolute", 400)
     assert "experiment=smoke sets (conf/experiment/smoke.yaml): objects=smoke obs=state env.episode_steps=50" in output
+    # ... and what the command line changes on top of it (hydra.* keys are not the run's settings).
+    assert "command line (over the preset): experiment=smoke\n" in output
+    assert run["overrides"] == ["experiment=smoke"]
 
 
 @pytest.mark.parametrize("while_grasped", [False, True])
@@ -75,6 +78,16 @@ def test_the_run_header_says_when_r_table_is_charged(caplog, while_grasped):
         log_run_header(run)
     assert "lift 20, table 1" in caplog.text
     assert ("table 1 (while grasped)" in caplog.text) is while_grasped
+    assert "command line (over the preset): nothing" in caplog.text
+
+
+def test_the_run_header_names_the_command_line_overrides(caplog):
+    overrides = ["experiment=quickstart", "noise=heavy", "noise.proprio_std=0"]
+    run = describe_run(compose_config(*overrides), "quickstart", overrides)
+    assert run["overrides"] == overrides
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(run)
+    assert "command line (over the preset): experiment=quickstart noise=heavy noise.proprio_std=0" in caplog.text
 
 
 @pytest.mark.slow
