@@ -32,6 +32,16 @@ SMOKE = ("experiment=smoke", "collector.normalize_observations=false", "eval.aft
 GARBAGE = b"\x00garbage" * 50
 
 
+def older_checkpoint_of(commit: str) -> Callable[[dict], None]:
+    """An edit making a checkpoint look written at ``commit`` by a dexvip whose config had no env.episode_steps."""
+
+    def edit(state: dict) -> None:
+        state["config"]["env"].pop("episode_steps")
+        state["code_version"] = commit
+
+    return edit
+
+
 @dataclasses.dataclass
 class Workspace:
     """What a case builds its input in: a fresh folder, and the module's checkpoint (made on first use)."""
@@ -327,6 +337,9 @@ CASES.update({
     "evaluate a checkpoint of an older schema (a field missing)": lambda ws: (
         evaluate(f"checkpoint={ws.edited_checkpoint(lambda s: s['config']['env'].pop('episode_steps'))}"),
         "config lacks env.episode_steps"),
+    "evaluate a checkpoint of an older schema that names its commit": lambda ws: (
+        evaluate(f"checkpoint={ws.edited_checkpoint(older_checkpoint_of('9f0bbad'))}"),
+        "config lacks env.episode_steps: written by an older dexvip (9f0bbad; evaluate it there)"),
     "evaluate a checkpoint of another schema (an unknown field)": lambda ws: (
         evaluate(f"checkpoint={ws.edited_checkpoint(lambda s: s['config'].update(horizon=3))}"), "horizon"),
     "evaluate a checkpoint without its config": lambda ws: (

@@ -135,6 +135,9 @@ class Trainer:
     def __init__(self, cfg: DictConfig, run_dir: Path):
         self.cfg = cfg
         self.run_dir = run_dir
+        # The commit that writes the checkpoints: a later dexvip whose config lacks none of this one's keys
+        # names it when it cannot read them.
+        self.code_version = paths.code_version()
         self.checkpoint_path = run_dir / CHECKPOINT_NAME
         check_training_config(cfg)
         collector = cfg.collector
@@ -266,6 +269,7 @@ class Trainer:
                 "elapsed": self.elapsed,
                 "rng": {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()},
                 "config": OmegaConf.to_container(self.cfg, resolve=True),
+                "code_version": self.code_version,
             },
         )
 

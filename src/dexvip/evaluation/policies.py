@@ -83,7 +83,10 @@ def load_policy(checkpoint: str | os.PathLike, obs: str | None = None) -> tuple[
         cfg = OmegaConf.merge(OmegaConf.structured(Config), state["config"])
         missing = sorted(OmegaConf.missing_keys(cfg))
         if missing:
-            raise CheckpointError(f"checkpoint {checkpoint}'s config lacks {', '.join(missing)}: written by an older dexvip")
+            written = f" ({state['code_version']}; evaluate it there)" if state.get("code_version") else ""
+            raise CheckpointError(
+                f"checkpoint {checkpoint}'s config lacks {', '.join(missing)}: written by an older dexvip{written}"
+            )
         if obs is not None:
             check_compatible(state, obs, checkpoint)
         actor, _ = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
