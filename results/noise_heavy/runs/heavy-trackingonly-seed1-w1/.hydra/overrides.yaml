@@ -1,0 +1,12 @@
+- collector.workers=1
+- collector.worlds_per_worker=20
+- collector.update_threads=1
+- eval.after_training=false
+- resume=auto
+- seed=1
+- collector.total_frames=600000
+- noise=heavy
+- noise_schedule=full
+- noise.proprio_std=0
+- noise.action_std=0
+- noise.freeze_prob=0
