@@ -135,8 +135,7 @@ class Trainer:
     def __init__(self, cfg: DictConfig, run_dir: Path):
         self.cfg = cfg
         self.run_dir = run_dir
-        # The commit that writes the checkpoints: a later dexvip whose config lacks none of this one's keys
-        # names it when it cannot read them.
+        # The commit that writes the checkpoints: a later dexvip that cannot read their config names it.
         self.code_version = paths.code_version()
         self.checkpoint_path = run_dir / CHECKPOINT_NAME
         check_training_config(cfg)
@@ -579,8 +578,8 @@ def log_run_header(run: dict) -> None:
 def _run(cfg: DictConfig) -> float:
     if under_scheduler():
         start_resource_tracker_deaf_to_requeue()
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
     hydra = HydraConfig.get()
+    run_dir = Path(hydra.runtime.output_dir)
     run = describe_run(cfg, hydra.runtime.choices.get("experiment"), hydra.overrides.task)
     log_run_header(run)
     summary_path = run_dir / "summary.json"
