@@ -13,6 +13,9 @@ defaults:
 # One checkpoint, or a sweep dir whose every */checkpoints/last.pt is evaluated.
 checkpoint: null
 sweep: null
+# The trained actor's action: mean (its Gaussian's mean, the deterministic policy) or sample (drawn from the
+# Gaussian as in training, seeded per batch of episodes). Scripted policies ignore it.
+action: mean
 # null: the protocol's (eval.episodes_per_object, 100 in the paper).
 episodes_per_object: null
 # Evaluate only these objects of the run's set (empty: all).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import pickle
 import re
 import subprocess
 import sys
@@ -48,6 +49,7 @@ def test_evaluate_trainer_writes_results_and_prints_the_summary_line(trained, ev
     assert summary["episodes"] == 2 and 0.0 <= summary["success"] <= 100.0 and summary["episodes_per_second"] > 0
     results = json.loads((trained.run_dir / "eval" / "results.json").read_text())
     assert results["run"]["method"] == "graff" and results["run"]["frames"] == trained.frames
+    assert results["run"]["action"] == "mean"
     assert results["protocol"]["episode_steps"] == 50 and results["protocol"]["success_window"] == 10
     with open(trained.run_dir / "eval" / "episodes.csv") as handle:
         yaws = [float(row["yaw_deg"]) for row in csv.DictReader(handle)]
@@ -60,7 +62,7 @@ def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     result = subprocess.run(
         [sys.executable, "-m", "dexvip.evaluate", f"checkpoint={trained.checkpoint_path}", "episodes_per_object=3",
-         f"out_dir={tmp_path}", "noise=heavy", "worlds=3"],
+         f"out_dir={tmp_path}", "noise=heavy", "worlds=3", "action=sample"],
         cwd=paths.repo_root(), capture_output=True, text=True, timeout=120, env=env,
     )
     assert result.returncode == 0, result.stderr[-2000:]
@@ -69,6 +71,7 @@ def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     assert any(line.startswith("mug_standin") for line in lines) and any(line.startswith("overall") for line in lines)
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["run"]["noise"] == "heavy" and results["run"]["trained_noise"] == "none"
+    assert results["run"]["action"] == "sample"
     assert results["episodes"] == 3 and results["episodes_per_second"] > 0
     assert (tmp_path / "per_object.csv").read_text().splitlines()[-1].startswith("overall,3,")
 
@@ -91,6 +94,44 @@ def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
         assert [w.task.episode_yaw for w in env.base_env.composer_envs] == pytest.approx([0, np.pi / 2, np.pi])
     finally:
         env.close()
+
+
+def test_the_sampled_action_is_a_seeded_draw_from_the_gaussian_whose_mean_is_the_deterministic_action(trained):
+    cfg = trained.cfg
+    mean_policy = ActorPolicy(trained.actor, cfg.agent.model, "state", 64)
+    # As a worker process rebuilds it.
+    sampled = pickle.loads(pickle.dumps(ActorPolicy(trained.actor, cfg.agent.model, "state", 64, sample=True)))
+    with torch.no_grad():
+        observations = trained.env.reset()
+        rows = observations.unsqueeze(0).expand(2000, *observations.batch_size).clone()
+        deterministic = mean_policy(rows.clone(), trained.env)
+        draws = []
+        for _ in range(2):
+            torch.manual_seed(7)
+            draws.append(sampled(rows.clone(), trained.env))
+    loc, scale = deterministic["loc"], deterministic["scale"]
+    assert torch.equal(deterministic["action"], loc)
+    assert torch.equal(draws[0]["action"], draws[1]["action"])
+    z = (draws[0]["action"] - loc) / scale
+    assert abs(float(z.mean())) < 0.02 and abs(float(z.std()) - 1.0) < 0.02
+
+
+def test_a_sampled_evaluation_does_not_depend_on_the_workers(trained):
+    cfg = trained.cfg
+    protocol = smoke_protocol(cfg, stability=False)
+    settings = WorldSettings(OmegaConf.to_container(cfg, resolve=True),
+                             observation_stats(trained.env.transform.state_dict()))
+    specs = episode_schedule(("mug",), 2)
+
+    def rewards(sample: bool, workers: int) -> list[float]:
+        policy = ActorPolicy(trained.actor, cfg.agent.model, "state", 64, sample=sample)
+        evaluation = evaluate_episodes(settings, policy, specs, protocol, PostureJudge(None, {}), worlds=1,
+                                       workers=workers)
+        return [r.result.reward for r in evaluation.records]
+
+    in_process = rewards(True, 1)
+    assert rewards(True, 2) == in_process
+    assert rewards(False, 1) != in_process
 
 
 def test_statistics_refuse_a_normaliser_that_saw_nothing():

@@ -6,12 +6,21 @@ checkpoint, and ``noise``/``eval`` left null take the checkpoint's own.
 from __future__ import annotations
 
 import dataclasses
+import enum
 from dataclasses import field
 from typing import Optional
 
 from omegaconf import MISSING
 
 from dexvip.config import EvalConfig, NoiseConfig
+
+
+class PolicyAction(enum.Enum):
+    """What the evaluated actor does with its Gaussian: act its mean (the deterministic policy), or sample from
+    it as during training (seeded per batch of episodes)."""
+
+    mean = "mean"
+    sample = "sample"
 
 
 @dataclasses.dataclass
@@ -42,6 +51,7 @@ class EvaluateConfig:
 
     checkpoint: Optional[str] = None
     sweep: Optional[str] = None
+    action: PolicyAction = MISSING
     episodes_per_object: Optional[int] = None
     only_objects: list[str] = field(default_factory=list)
     out_dir: Optional[str] = None

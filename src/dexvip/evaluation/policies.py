@@ -1,6 +1,6 @@
 """The policies an evaluation runs, behind one interface (``start(env)`` at each batch, then
-``policy(tensordict, env)`` each step): the trained actor's deterministic action (the Gaussian's mean), or a
-scripted controller per world; and :func:`load_policy`, which rebuilds a run's actor and its normaliser
+``policy(tensordict, env)`` each step): the trained actor's action (its Gaussian's mean, or a sample from it), or
+a scripted controller per world; and :func:`load_policy`, which rebuilds a run's actor and its normaliser
 statistics from a checkpoint. Both policies pickle, so worker processes rebuild them.
 """
 
@@ -22,20 +22,23 @@ from dexvip.evaluation.worlds import observation_stats
 
 
 class ActorPolicy:
-    """The actor's deterministic action (the Gaussian's mean). Pickles as its weights and model config, so a
-    worker process rebuilds it."""
+    """The actor's action: its Gaussian's mean (the deterministic policy), or with ``sample`` a draw from the
+    Gaussian as in training (torch's global RNG, which the evaluation seeds per batch of episodes). Pickles as
+    its weights and model config, so a worker process rebuilds it."""
 
-    def __init__(self, actor, model_cfg: Any, obs: str, image_size: int):
+    def __init__(self, actor, model_cfg: Any, obs: str, image_size: int, sample: bool = False):
         self.actor = actor
+        self.sample = sample
+        self._exploration = ExplorationType.RANDOM if sample else ExplorationType.DETERMINISTIC
         self._spec = (OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig)
-                      else dict(model_cfg), obs, image_size)
+                      else dict(model_cfg), obs, image_size, sample)
 
     def start(self, env: TransformedEnv) -> None:
         del env
 
     def __call__(self, tensordict: TensorDictBase, env: TransformedEnv) -> TensorDictBase:
         del env
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
+        with set_exploration_type(self._exploration):
             return self.actor(tensordict)
 
     def __getstate__(self):
@@ -44,10 +47,10 @@ class ActorPolicy:
     def __setstate__(self, state):
         from dexvip.agents.models import make_actor_critic
 
-        model_cfg, obs, image_size = state["spec"]
+        model_cfg, obs, image_size, sample = state["spec"]
         actor, _ = make_actor_critic(OmegaConf.create(model_cfg), obs, 30, image_size)
         actor.load_state_dict(state["weights"])
-        self.__init__(actor, model_cfg, obs, image_size)
+        self.__init__(actor, model_cfg, obs, image_size, sample)
 
 
 class WorldPolicy:
@@ -69,9 +72,11 @@ class WorldPolicy:
         return tensordict
 
 
-def load_policy(checkpoint: str | os.PathLike, obs: str | None = None) -> tuple[DictConfig, ActorPolicy, dict, dict]:
-    """The run config, deterministic policy, normaliser statistics and raw state of a checkpoint;
-    one-line ``CheckpointError`` for a missing, torn or incompatible one."""
+def load_policy(
+    checkpoint: str | os.PathLike, obs: str | None = None, sample: bool = False
+) -> tuple[DictConfig, ActorPolicy, dict, dict]:
+    """The run config, policy (the Gaussian's mean, or with ``sample`` draws from it), normaliser statistics and
+    raw state of a checkpoint; one-line ``CheckpointError`` for a missing, torn or incompatible one."""
     from omegaconf.errors import OmegaConfBaseException
 
     from dexvip.agents.models import make_actor_critic
@@ -100,4 +105,4 @@ def load_policy(checkpoint: str | os.PathLike, obs: str | None = None) -> tuple[
         raise CheckpointError(
             f"checkpoint {checkpoint} does not match its own config or this code: {str(error).splitlines()[0]}"
         ) from None
-    return cfg, ActorPolicy(actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size), stats, state
+    return cfg, ActorPolicy(actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size, sample), stats, state

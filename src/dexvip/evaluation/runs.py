@@ -15,7 +15,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from dexvip import paths
-from dexvip.evaluation.config import EvaluateConfig
+from dexvip.evaluation.config import EvaluateConfig, PolicyAction
 from dexvip.evaluation.policies import ActorPolicy, load_policy
 from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import EvaluationError, episode_schedule, evaluation_protocol, run_object_names
@@ -28,9 +28,12 @@ from dexvip.metrics import aggregate_summaries
 from dexvip.validation import check_protocol
 
 
-def run_description(cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None) -> dict:
+def run_description(
+    cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None, action: PolicyAction = PolicyAction.mean
+) -> dict:
     return {
         "checkpoint": checkpoint,
+        "action": action.value,
         "method": cfg.method.name,
         "reward": cfg.reward.name,
         "method_reward": cfg.method.reward,
@@ -53,7 +56,7 @@ def default_out_dir(checkpoint: Path) -> Path:
 def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out_dir: str | None = None) -> Evaluation:
     """Evaluate one checkpoint as configured by ``ecfg`` (``conf/evaluate.yaml``), write and print the results."""
     checkpoint = Path(checkpoint)
-    cfg, policy, stats, state = load_policy(checkpoint, ecfg.expected_obs)
+    cfg, policy, stats, state = load_policy(checkpoint, ecfg.expected_obs, sample=ecfg.action is PolicyAction.sample)
     world_cfg = evaluation_world_config(cfg, ecfg.noise)
     # An eval=<option> of the command line replaces the run's whole protocol, its episode count and workers too.
     eval_cfg = ecfg.eval if ecfg.eval is not None else cfg.eval
@@ -69,7 +72,7 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, ecfg.worlds, workers, ecfg.seed,
                                    video, out / "videos")
-    run = run_description(cfg, world_cfg.noise.name, str(checkpoint), int(state.get("frames", 0)))
+    run = run_description(cfg, world_cfg.noise.name, str(checkpoint), int(state.get("frames", 0)), ecfg.action)
     write_evaluation(out, evaluation, {**run, "eval_seed": ecfg.seed})
     report_evaluation(evaluation, out)
     if ecfg.robustness.enabled:
