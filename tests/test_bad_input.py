@@ -169,7 +169,7 @@ def command(module: str, *argv: str) -> Callable[[], subprocess.CompletedProcess
 
 def report_runs(folder: Path) -> Callable[[], Any]:
     """The run folders ``python -m dexvip.report dirs=[<folder>]`` finds."""
-    from dexvip.report import find_runs
+    from dexvip.reporting.runs import find_runs
 
     return lambda: find_runs([folder])
 

@@ -17,17 +17,10 @@ from dexvip.evaluation.protocol import EpisodeSpec
 from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
 from dexvip.evaluation.writers import write_evaluation, write_robustness
 from dexvip.metrics import EpisodeResult, Protocol, summarize
-from dexvip.report import (
-    build_report,
-    frames_to_reach,
-    group_name,
-    group_runs,
-    learning_curve,
-    load_run,
-    register_config,
-    run,
-    speed_answer,
-)
+from dexvip.reporting.build import build_report
+from dexvip.reporting.cli import register_config, run
+from dexvip.reporting.questions import frames_to_reach, learning_curve, speed_answer
+from dexvip.reporting.runs import group_name, group_runs, load_run
 
 PROTOCOL = Protocol(200, 50, 1.0, 50, 0.03, 45.0)
 OBJECTS = ("mug_standin", "cup_standin")  # the smoke run's object first

@@ -1,0 +1,165 @@
+"""The whole report: read the runs, draw the figures, write ``README.md`` and ``summary.csv``."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+import shlex
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Optional
+
+from omegaconf import MISSING, OmegaConf
+
+from dexvip import paths
+from dexvip.reporting.comparisons import BASELINE, comparison_rows, headline
+from dexvip.reporting.figures import plot_metric_bars, plot_robustness, plot_training_curves, plot_tsne, tsne_priors
+from dexvip.reporting.oracle import ORACLE_BESIDE, load_oracle, oracle_section
+from dexvip.reporting.questions import questions
+from dexvip.reporting.runs import (
+    ReportError,
+    RunData,
+    evaluated,
+    find_runs,
+    group_runs,
+    group_summary,
+    load_run,
+    robustness_grid,
+)
+from dexvip.reporting.tables import comparison_table, interval_table, per_object_table, robustness_table, summary_table
+
+
+@dataclasses.dataclass
+class ReportConfig:
+    """Schema of ``conf/report.yaml``."""
+
+    dirs: Any = dataclasses.field(default_factory=list)
+    out_dir: Optional[str] = None
+    reference: Optional[str] = None
+    priors_file: Optional[str] = None
+    oracle_results: Optional[str] = None
+    confidence: float = MISSING
+    resamples: int = MISSING
+    seed: int = MISSING
+    tsne_perplexity: float = MISSING
+
+
+def command_line(rcfg: ReportConfig, dirs: Sequence, out: Path) -> str:
+    """The command that writes this report again: its dirs and out_dir, and the options that differ from
+    ``conf/report.yaml``'s."""
+    defaults = OmegaConf.load(paths.conf_dir() / "report.yaml")
+    overrides = [f"dirs=[{','.join(str(d) for d in dirs)}]", f"out_dir={out}"]
+    overrides += [f"{key}={value}" for key in ("reference", "priors_file", "oracle_results", "confidence", "resamples",
+                                               "seed", "tsne_perplexity") if (value := getattr(rcfg, key)) != defaults[key]]
+    return "python -m dexvip.report " + " ".join(shlex.quote(o) for o in overrides)
+
+
+def code_versions(runs: Sequence[RunData]) -> list[str]:
+    """One line per distinct code version of the runs (``unknown``: no ``summary.json`` or an older one), with its
+    number of runs, the most frequent first."""
+    counts = Counter(r.code_version or "unknown" for r in runs)
+    return [f"- `{version}`: {n} run{'' if n == 1 else 's'}" for version, n in counts.most_common()]
+
+
+def figure_sections(groups: dict[str, list[RunData]], reference: str, priors, out: Path, perplexity: float,
+                    seed: int) -> list[str]:
+    """Draw the figures into ``out``; their sections, or why one is not drawn."""
+    figures = [
+        ("Training curves", plot_training_curves(groups, out / "training_curves.png"),
+         "training success rate vs frames; mean over seeds, ±1 std shaded (seeds in the legend)",
+         "no run has metrics.jsonl"),
+        ("Metrics per method (Fig. 5)", plot_metric_bars(groups, out / "metrics.png"),
+         "mean ± std over seeds (n per bar); hatched: noisy sensing and actuation",
+         "no run has eval/results.json"),
+    ]
+    tsne_file, tsne_caption = plot_tsne(groups, reference, priors, out / "tsne.png", perplexity, seed)
+    figures.append(("TSNE of hand poses (Supp. C)", tsne_file, tsne_caption, tsne_caption))
+    figures.append(("Robustness to object mass and scale (Supp. E.2)", plot_robustness(groups, out / "robustness.png"),
+                    "success per (mass, scale) cell, mean over seeds", "no run has eval/robustness.json"))
+    lines = []
+    for title, file, caption, missing in figures:
+        lines += ["", f"## {title}", ""]
+        lines += [f"![{title}]({file})", "", caption] if file else [f"Not drawn: {missing}."]
+    return lines
+
+
+def build_report(rcfg: ReportConfig) -> Path:
+    """Read the runs of ``rcfg.dirs``, write every figure, ``README.md`` and ``summary.csv`` to the output dir,
+    return it."""
+    dirs = [rcfg.dirs] if isinstance(rcfg.dirs, (str, os.PathLike)) else list(rcfg.dirs)
+    if not dirs:
+        raise ReportError("dirs is empty: give dirs=[<sweep or run dir>,...]")
+    runs = [load_run(path) for path in find_runs(dirs)]
+    groups = group_runs(runs)
+    reference = rcfg.reference or ("dexvip" if "dexvip" in groups else next(iter(groups)))
+    if reference not in groups:
+        raise ReportError(f"reference '{reference}' is none of the methods found: {', '.join(groups)}")
+    out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0]) / "report"
+    # An oracle evaluation kept beside the report is its reference unless another is named.
+    oracle_path = rcfg.oracle_results or (str(out / ORACLE_BESIDE) if (out / ORACLE_BESIDE).is_file() else None)
+    oracle = load_oracle(oracle_path) if oracle_path else None
+    out.mkdir(parents=True, exist_ok=True)
+    priors = tsne_priors(rcfg.priors_file or next((r.priors_path for r in runs if r.priors_path), None))
+    conf, resamples, seed = float(rcfg.confidence), int(rcfg.resamples), int(rcfg.seed)
+    comparisons = comparison_rows(groups, reference, conf, resamples, seed)
+
+    lines = ["# dexvip report", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}; reference method "
+             f"{reference}.", "", "## Summary", "",
+             f"Mean ± std over the evaluated seeds of each group (episode reward: the mean return of an evaluation "
+             f"episode). Last line: the probability that {reference} does better than {BASELINE} on a paired episode "
+             f"(ties half), on Posture and Success (Paired comparisons below).", ""]
+    lines += summary_table(groups, headline(comparisons, reference))
+    lines += ["", "## Questions", ""] + questions(groups, comparisons, reference, conf, resamples, seed)
+    lines += ["", "## Runs", "", "Groups (method, variant reward, noise) and their runs:", ""]
+    lines += [f"- **{name}**: {len(g)} run{'' if len(g) == 1 else 's'} (seeds {', '.join(str(r.seed) for r in g)}), "
+              f"{len(evaluated(g))} evaluated" for name, g in groups.items()]
+    lines += figure_sections(groups, reference, priors, out, float(rcfg.tsne_perplexity), seed)
+    lines += ["", "## Results", ""] + interval_table(groups, conf, resamples, seed)
+    lines += ["", "## Per object", ""]
+    for name, group in groups.items():
+        if evaluated(group):
+            lines += per_object_table(name, group) + [""]
+    lines += ["## Paired comparisons", ""]
+    if comparisons:
+        lines += [f"Differences {reference} − other over paired episodes (same seed rank, object and yaw; "
+                  f"Functionality and Posture: episodes both grasped), bootstrap {conf:.0%} interval "
+                  f"({resamples} resamples) and probability that {reference} does better on a pair (ties half).", ""]
+        lines += comparison_table(comparisons, conf)
+    else:
+        lines.append(f"No other method evaluated under the noise of '{reference}'.")
+    grids = {name: grid for name, g in groups.items() if (grid := robustness_grid(g)) is not None}
+    if grids:
+        lines += ["", "## Robustness"]
+        for name, grid in grids.items():
+            lines += [""] + robustness_table(name, grid)
+    if oracle is not None:
+        lines += ["", "## The scripted oracle (reference for Functionality and Posture)", ""]
+        lines += oracle_section(oracle_path, oracle, runs)
+    lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, dirs, out), "```", "",
+              "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
+              "from the commit):", ""] + code_versions(runs)
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+    _write_summary_csv(out / "summary.csv", groups)
+    return out
+
+
+def _write_summary_csv(path: Path, groups: dict[str, list[RunData]]) -> None:
+    rows = []
+    for runs in groups.values():
+        summary = group_summary(runs)
+        if not summary["seeds"]:
+            continue
+        row = {"method": runs[0].method, "reward": runs[0].reward or "", "noise": runs[0].noise,
+               "seeds": summary["seeds"], "episodes": summary["episodes"]}
+        for key, stats in summary["metrics"].items():
+            row[f"{key}_mean"] = "" if not math.isfinite(stats["mean"]) else round(stats["mean"], 4)
+            row[f"{key}_std"] = "" if not math.isfinite(stats["std"]) else round(stats["std"], 4)
+        rows.append(row)
+    if rows:
+        with path.open("w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)

@@ -1,0 +1,147 @@
+"""The paper's claims answered from the runs: Posture (does the prior make grasps more human-like?), Success
+against GRAFF, the speed of learning (the paper: DexVIP reaches GRAFF's final success in 20% fewer frames) and
+Functionality of the affordance methods against the controls."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from dexvip.reporting.comparisons import BASELINE, compare_groups, find_row, probability_text
+from dexvip.reporting.formatting import fmt, frames_text, mean_std_text, seeds_text
+from dexvip.reporting.runs import RunData, evaluated
+
+AFFORDANCE_METHODS = ("dexvip", "graff")  # rewarded for touching the affordance region
+CONTROLS = ("com", "noprior")  # no affordance reward: what the affordance methods' Functionality is held against
+LEARNING_WINDOW = 100_000  # frames over which the speed-of-learning answer averages the training success
+
+
+def _unavailable(groups: dict[str, list[RunData]], *names: str) -> str | None:
+    """``n/a (no graff runs)`` or ``n/a (graff not evaluated)`` for the first of ``names`` that has no evaluated
+    runs; None if all have."""
+    for name in names:
+        if name not in groups:
+            return f"n/a (no {name} runs)"
+        if not evaluated(groups[name]):
+            return f"n/a ({name} not evaluated)"
+    return None
+
+
+def _no_comparison(groups: dict[str, list[RunData]], reference: str, other: str) -> str:
+    """Why ``comparison_rows`` holds no comparison of ``reference`` with ``other``."""
+    return _unavailable(groups, reference, other) or f"n/a ({other} not evaluated under the noise of {reference})"
+
+
+def _seed_mean_text(runs: Sequence[RunData], metric: str) -> str:
+    """Mean ± std over the evaluated seeds of ``metric`` (%), with the seeds."""
+    with_eval = evaluated(runs)
+    return f"{mean_std_text([r.results['overall'][metric] for r in with_eval])} ({seeds_text(len(with_eval))})"
+
+
+def posture_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str) -> str:
+    """P(improvement) and mean paired Posture difference (with its interval) of ``reference`` over graff and
+    noprior: does the hand-pose prior make the grasps more human-like?"""
+    parts = []
+    for other in (BASELINE, "noprior"):
+        row = find_row(rows, other, "posture")
+        parts.append(f"{reference} vs {other}: " + (_no_comparison(groups, reference, other) if row is None else
+                                        f"P(improvement) {probability_text(row)}, mean paired difference "
+                                        f"{fmt(row['difference'])} [{fmt(row['ci_low'])}, {fmt(row['ci_high'])}] "
+                                        f"({row['pairs']} pairs, {seeds_text(row['seeds'])})"))
+    return "**Posture**: " + "; ".join(parts)
+
+
+def success_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str) -> str:
+    """Mean success (± std over seeds) of ``reference`` and graff, and the paired P(improvement)."""
+    row = find_row(rows, BASELINE, "success")
+    if row is None:
+        return f"**Success** of {reference} vs {BASELINE}: {_no_comparison(groups, reference, BASELINE)}"
+    return (f"**Success** (mean ± std over seeds): {reference} {_seed_mean_text(groups[reference], 'success')} vs "
+            f"{BASELINE} {_seed_mean_text(groups[BASELINE], 'success')}; paired P(improvement) {probability_text(row)} "
+            f"({row['pairs']} pairs, {seeds_text(row['seeds'])})")
+
+
+def window_means(metrics: Sequence[dict], window: int) -> dict[int, float]:
+    """Mean training success (%) of the records of each window of frames, by the window's end: a record at ``f``
+    frames falls in the window (end − window, end]. Records without a success rate are left out."""
+    values: dict[int, list[float]] = {}
+    for record in metrics:
+        if record.get("success_rate") is not None:
+            end = -(-int(record["frames"]) // window) * window
+            values.setdefault(end, []).append(100.0 * record["success_rate"])
+    return {end: float(np.mean(v)) for end, v in values.items()}
+
+
+def learning_curve(runs: Sequence[RunData], window: int) -> list[tuple[int, float]]:
+    """(window end in frames, mean over seeds of the window's training success in %) for the windows every run
+    with metrics reached, in order; empty without metrics."""
+    per_seed = [window_means(r.metrics, window) for r in runs if r.metrics]
+    if not per_seed:
+        return []
+    ends = sorted(set.intersection(*(set(means) for means in per_seed)))
+    return [(end, float(np.mean([means[end] for means in per_seed]))) for end in ends]
+
+
+def frames_to_reach(curve: Sequence[tuple[int, float]], level: float) -> int | None:
+    """The end of the first window of ``curve`` at or above ``level``; None if none is."""
+    return next((end for end, value in curve if value >= level), None)
+
+
+def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int = LEARNING_WINDOW) -> str:
+    """Frames ``reference`` and graff take to reach graff's final training success (its last window), and their
+    ratio: the paper has DexVIP learn 20% faster than GRAFF (a ratio of 0.8)."""
+    title = f"**Speed of learning** (training success, mean over seeds per {frames_text(window)}-frame window)"
+    curves = {}
+    for name in (reference, BASELINE):
+        if name not in groups:
+            return f"{title}: n/a (no {name} runs)"
+        curves[name] = learning_curve(groups[name], window)
+        if not curves[name]:
+            return f"{title}: n/a (no {name} run has metrics.jsonl)"
+    level_end, level = curves[BASELINE][-1]
+    if level <= 0.0:
+        return (f"{title}: n/a ({BASELINE}'s final training success, its window ending at {frames_text(level_end)}, is "
+                f"0.0%: there is nothing to reach)")
+    reached = {name: frames_to_reach(curve, level) for name, curve in curves.items()}
+    seeds = {name: seeds_text(sum(1 for r in groups[name] if r.metrics)) for name in curves}
+    text = f"{title}: {BASELINE}'s final {level:.1f}% (its window ending at {frames_text(level_end)}) is reached by " + \
+        ", ".join(f"{name} ({seeds[name]}) at {frames_text(reached[name])} frames" if reached[name] is not None
+                  else f"{name} ({seeds[name]}): not reached (by {frames_text(curves[name][-1][0])})" for name in curves)
+    if reached[reference] is None:
+        return f"{text}; ratio n/a"
+    return (f"{text}; ratio {reached[reference] / reached[BASELINE]:.2f} ({reference}'s frames / {BASELINE}'s, "
+            f"below 1: faster; the paper: 0.8)")
+
+
+def functionality_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
+    """Mean Functionality (± std over seeds) of the affordance methods and the controls, and the paired
+    P(improvement) of each affordance method over each control: does rewarding the affordance region make
+    functional grasps?"""
+    lines = ["| Functionality | mean ± std over seeds | " + " | ".join(f"P(improvement) over {c}" for c in CONTROLS)
+             + " |", "|" + "---|" * (2 + len(CONTROLS))]
+    for name in AFFORDANCE_METHODS + CONTROLS:
+        cells = [_unavailable(groups, name) or _seed_mean_text(groups[name], "functionality")]
+        for control in CONTROLS:
+            if name not in AFFORDANCE_METHODS:
+                cells.append("")
+            elif (missing := _unavailable(groups, name, control)) is not None:
+                cells.append(missing)
+            else:
+                row = compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
+                cells.append(f"{probability_text(row)} ({row['pairs']} pairs, {seeds_text(row['seeds'])})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str, confidence: float,
+              resamples: int, seed: int) -> list[str]:
+    """The paper's claims answered from these runs: Posture, Success, speed of learning, Functionality."""
+    return [f"Paired comparisons over episodes of the same seed rank, object and yaw (Functionality and Posture: the "
+            f"episodes both grasped); P(improvement): the share of pairs the first does better on (ties half); "
+            f"bootstrap {confidence:.0%} intervals.", "",
+            f"- {posture_answer(groups, rows, reference)}",
+            f"- {success_answer(groups, rows, reference)}",
+            f"- {speed_answer(groups, reference)}",
+            "- **Functionality** of the affordance methods and the controls:", ""] + \
+        functionality_table(groups, confidence, resamples, seed)

@@ -1,0 +1,75 @@
+"""The report's Markdown tables: the summary over seeds, bootstrap intervals, per object, paired comparisons and
+the robustness grid."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from dexvip.metrics import METRICS, bootstrap_interval
+from dexvip.reporting.formatting import METRIC_TITLES, fmt, mean_std_text, seeds_text
+from dexvip.reporting.runs import RunData, episode_values, evaluated, group_summary
+
+
+def summary_table(groups: dict[str, list[RunData]], last_line: str) -> list[str]:
+    """Mean ± std over seeds per evaluated group, then ``last_line`` right under the rows: the table's last line
+    (GitHub shows it as a last row), which scripts read as the report's headline."""
+    header = ("| method | seeds | episodes | " + " | ".join(METRIC_TITLES[m] for m in METRICS)
+              + " | lift | episode reward |")
+    lines = [header, "|" + "---|" * (5 + len(METRICS))]
+    for name, runs in groups.items():
+        summary = group_summary(runs)
+        if not summary["seeds"]:
+            continue
+        stats = summary["metrics"]
+        cells = [mean_std_text([r.results["overall"][m] for r in evaluated(runs)]) for m in METRICS]
+        lines.append(f"| {name} | {summary['seeds']} | {summary['episodes']} | " + " | ".join(cells)
+                     + f" | {fmt(stats['lift_rate']['mean'])} | {fmt(stats['episode_reward']['mean'], 2)} |")
+    return lines + [last_line]
+
+
+def interval_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
+    """Bootstrap intervals of the mean over all episodes of each evaluated group (seeds pooled)."""
+    lines = [f"Bootstrap {confidence:.0%} intervals of the mean over all episodes of a method (seeds pooled; "
+             f"{resamples} resamples):", "",
+             "| method | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |", "|" + "---|" * (1 + len(METRICS))]
+    for name, runs in groups.items():
+        if not evaluated(runs):
+            continue
+        cells = []
+        for metric in METRICS:
+            mean, low, high, n = bootstrap_interval(episode_values(runs, metric), confidence, resamples, seed)
+            cells.append("–" if n == 0 else f"{mean:.1f} [{low:.1f}, {high:.1f}] (n={n}, {seeds_text(len(evaluated(runs)))})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def per_object_table(name: str, runs: Sequence[RunData]) -> list[str]:
+    with_eval = evaluated(runs)
+    objects = list(dict.fromkeys(obj for r in with_eval for obj in r.results["per_object"]))
+    lines = [f"**{name}** ({seeds_text(len(with_eval))}; mean ± std over seeds)", "",
+             "| object | episodes (all seeds) | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |",
+             "|" + "---|" * (2 + len(METRICS))]
+    for obj in objects:
+        per_seed = [r.results["per_object"][obj] for r in with_eval if obj in r.results["per_object"]]
+        episodes = sum(int(s["episodes"]) for s in per_seed)
+        lines.append(f"| {obj} | {episodes} | " + " | ".join(mean_std_text([s[m] for s in per_seed]) for m in METRICS) + " |")
+    return lines
+
+
+def comparison_table(rows: Sequence[dict], confidence: float) -> list[str]:
+    lines = [f"| {rows[0]['reference']} vs | metric | mean paired difference [{confidence:.0%} CI] | "
+             f"P(improvement) | pairs | seeds |", "|---|---|---|---|---|---|"]
+    for row in rows:
+        lines.append(f"| {row['other']} | {METRIC_TITLES[row['metric']]} | {fmt(row['difference'])} "
+                     f"[{fmt(row['ci_low'])}, {fmt(row['ci_high'])}] | {fmt(row['probability_of_improvement'], 2)} "
+                     f"| {row['pairs']} | {row['seeds']} |")
+    return lines
+
+
+def robustness_table(name: str, grid) -> list[str]:
+    masses, scales, values, seeds, episodes = grid
+    lines = [f"**{name}**: success (%), {seeds_text(seeds)} x {episodes} episodes per cell; rows mass (kg), columns scale", "",
+             "| mass \\ scale | " + " | ".join(f"{s:g}x" for s in scales) + " |", "|" + "---|" * (1 + len(scales))]
+    for i, mass in enumerate(masses):
+        lines.append(f"| {mass:g} | " + " | ".join(fmt(v) for v in values[i]) + " |")
+    return lines
