@@ -4,12 +4,14 @@ What ``Trainer.train`` does with each collected batch on ``--device``, timed wit
 the device, ``ppo_update`` (``agent.ppo.epochs`` passes of ``agent.ppo.minibatches`` minibatches, GAE at each
 pass, the loss and an Adam step per minibatch), and the weights back into the collectors' CPU copy of the
 actor. The model and the update are ``experiment=paper``'s (obs=visual, 64x64 RGB + depth + affordance map,
-``conf/agent/ppo.yaml``'s 4 epochs of 4 minibatches, a batch of 64000 frames from 16 workers x 4 worlds);
+``conf/agent/ppo.yaml``'s 4 epochs of 4 minibatches, a batch of 64000 frames from 16 workers x 4 worlds), or
+another preset's (``--experiment quickstart``: the state model on 4000-frame batches);
 the batch is random data of the collector's keys and shapes, ``[workers * worlds, T]``, with episodes ending
 every ``env.episode_steps`` steps. One untimed update first (allocations, cuDNN's choice of kernels).
 
     python bench/learner_speed.py --device cuda                      # the paper's batch, on a GPU machine
     python bench/learner_speed.py --device cpu --frames 1280 --updates 2   # a check that it runs, on a CPU
+    python bench/learner_speed.py --device cpu --threads 1 --experiment quickstart   # the CPU quickstart's learner
 
 The last line is ``learner_updates_per_s=<n> learner_frames_per_s=<n> device=<d> frames=<n>``.
 """
@@ -33,8 +35,8 @@ from dexvip.agents.ppo import make_ppo_loss, ppo_update
 ACTION_DIM = 30
 
 
-def compose(overrides: list[str]):
-    """``experiment=paper``'s training config with ``overrides``, checked as a run's is."""
+def compose(experiment: str, overrides: list[str]):
+    """The preset's training config with ``overrides``, checked as a run's is."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
@@ -44,15 +46,18 @@ def compose(overrides: list[str]):
 
     register_configs()
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
-        cfg = hydra_compose("config", overrides=["experiment=paper", *overrides])
+        cfg = hydra_compose("config", overrides=[f"experiment={experiment}", *overrides])
     check_run_config(cfg)
     return cfg
 
 
-def observations(shape: tuple[int, int], image_size: int) -> dict[str, torch.Tensor]:
-    """Random observations of the visual env's keys, dtypes and shapes over a ``[rows, T]`` batch."""
+def observations(shape: tuple[int, int], image_size: int, visual: bool) -> dict[str, torch.Tensor]:
+    """Random observations of the env's keys, dtypes and shapes over a ``[rows, T]`` batch (the images only
+    for the visual model)."""
     data = {key: torch.randn(*shape, *dims) for key, dims in MOTOR_SHAPES.items()}
     data["touch"] = (torch.rand(*shape, *MOTOR_SHAPES["touch"]) < 0.3).float()
+    if not visual:
+        return data
     data["rgb"] = torch.randint(0, 256, (*shape, VISUAL_INPUTS["rgb"], image_size, image_size), dtype=torch.uint8)
     data["depth"] = torch.rand(*shape, 1, image_size, image_size)
     data["aff_map"] = (torch.rand(*shape, 1, image_size, image_size) < 0.2).float()
@@ -66,12 +71,13 @@ def random_batch(cfg, actor) -> TensorDict:
     rows = cfg.collector.workers * cfg.collector.worlds_per_worker
     shape = (rows, cfg.collector.frames_per_batch // rows)
     # The last dimension named as a collector names it: GAE's time.
-    batch = TensorDict(observations(shape, cfg.obs.image_size), batch_size=shape, names=[None, "time"])
+    visual = cfg.obs.name == "visual"
+    batch = TensorDict(observations(shape, cfg.obs.image_size, visual), batch_size=shape, names=[None, "time"])
     with torch.no_grad():
         actor(batch)
     ends = torch.zeros(*shape, 1, dtype=torch.bool)
     ends[:, cfg.env.episode_steps - 1 :: cfg.env.episode_steps] = True
-    following = TensorDict(observations(shape, cfg.obs.image_size), batch_size=shape, names=[None, "time"])
+    following = TensorDict(observations(shape, cfg.obs.image_size, visual), batch_size=shape, names=[None, "time"])
     following.update({"reward": torch.randn(*shape, 1), "terminated": torch.zeros_like(ends), "truncated": ends,
                       "done": ends.clone()})
     batch["next"] = following
@@ -107,12 +113,13 @@ def main() -> None:
     parser.add_argument("--frames", type=int, help="frames per batch (default: the paper's 64000)")
     parser.add_argument("--updates", type=int, default=5, help="timed updates (after one untimed)")
     parser.add_argument("--threads", type=int, default=torch.get_num_threads(), help="torch threads (CPU)")
-    parser.add_argument("overrides", nargs="*", help="Hydra overrides of experiment=paper's training config")
+    parser.add_argument("--experiment", default="paper", help="the preset whose model and update are timed")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides of the preset's training config")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     device = torch.device(args.device)
     overrides = [*([f"collector.frames_per_batch={args.frames}"] if args.frames else []), *args.overrides]
-    cfg = compose(overrides)
+    cfg = compose(args.experiment, overrides)
     seconds = time_updates(cfg, device, args.updates)
     frames = cfg.collector.frames_per_batch
     ppo = cfg.agent.ppo
