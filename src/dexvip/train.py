@@ -18,14 +18,12 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; worker processes inherit it
 
 import copy
-import enum
 import functools
 import json
 import logging
 import random
 import signal
 import time
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +55,7 @@ from dexvip.episodes import episode_stats
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 from dexvip.ray_collection import make_ray_collector, worker0_env_state
+from dexvip.run_header import describe_run, log_run_header
 from dexvip.seeds import derived_seed
 from dexvip.sim.world import action_mode_name, choice_name, load_assets
 from dexvip.validation import check_training_config
@@ -477,102 +476,6 @@ def run(cfg: DictConfig) -> float:
         return _run(cfg)
     except UserError as error:
         raise SystemExit(f"error: {error}") from None
-
-
-def override_text(value) -> str:
-    """A config value as it is written on Hydra's command line (``true``, ``[a,b]``, an enum's name)."""
-    if isinstance(value, enum.Enum):
-        return str(value.value)
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, list):
-        return "[" + ",".join(override_text(v) for v in value) + "]"
-    return str(value)
-
-
-def preset_settings(experiment: str) -> list[str]:
-    """What ``conf/experiment/<experiment>.yaml`` sets, as ``key=value`` overrides (its group choices first),
-    with what the presets it builds on (its defaults list's own entries) set, its own values last."""
-    path = paths.conf_dir() / "experiment" / f"{experiment}.yaml"
-    if not path.is_file():
-        return []
-    preset = OmegaConf.load(path)
-    inherited, choices = [], []
-    for entry in preset.pop("defaults", []):
-        if isinstance(entry, str):
-            inherited += preset_settings(entry)
-        for key, value in (entry.items() if isinstance(entry, DictConfig) else []):
-            choices.append(f"{key.removeprefix('override ').lstrip('/')}={value}")
-    flat = OmegaConf.to_container(preset)
-    values = []
-
-    def walk(node, prefix):
-        if isinstance(node, dict):
-            for key, value in node.items():
-                walk(value, f"{prefix}{key}.")
-        else:
-            values.append(f"{prefix[:-1]}={override_text(node)}")
-
-    walk(flat, "")
-    settings = {}
-    for setting in inherited + choices + values:
-        settings.pop(setting.split("=", 1)[0], None)  # a later value of a key replaces the earlier one
-        settings[setting.split("=", 1)[0]] = setting
-    return list(settings.values())
-
-
-REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table")
-
-
-def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[str] = ()) -> dict:
-    """What this run is: method, reward terms with their weights and gates, shaping, objects, action mode,
-    observations, noise, critic, frame budget and the command line's overrides (printed at start, kept in
-    ``summary.json``)."""
-    reward = cfg.reward
-    return {
-        "method": cfg.method.name,
-        "description": cfg.method.description,
-        "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
-        "table_while_grasped": bool(reward.table_while_grasped),
-        "touch_gate": float(reward.touch_fraction_threshold),
-        "aff_distance_cap_m": reward.aff_distance_cap,
-        "shaping": cfg.shaping.name,
-        "experiment": experiment,
-        "objects": [asset.name for asset in load_assets(cfg.objects)],
-        "action_mode": action_mode_name(cfg.env),
-        "obs": cfg.obs.name,
-        "affordance": cfg.obs.affordance,
-        "noise": cfg.noise.name,
-        "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
-        "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
-        "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
-        "seed": cfg.seed,
-        "total_frames": cfg.collector.total_frames,
-        "overrides": list(overrides),
-        "code_version": paths.code_version(),
-    }
-
-
-def log_run_header(run: dict) -> None:
-    """The run's description in a few lines, what its experiment preset sets and what the command line changes
-    (which wins over the preset: e.g. one noise source's sigma set to 0 under ``noise=heavy``)."""
-    when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
-    weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
-    log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
-             run["seed"], run["total_frames"])
-    log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",
-             weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
-    noise = run["noise"]
-    if noise != "none" and run["noise_ramp_frames"]:
-        noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])
-    elif noise != "none" and run["noise_ramp_success"]:
-        noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
-    log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
-             ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
-    if run["experiment"]:
-        log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
-                 " ".join(preset_settings(run["experiment"])) or "nothing")
-    log.info("command line (over the preset): %s", " ".join(run["overrides"]) or "nothing")
 
 
 def _run(cfg: DictConfig) -> float:

@@ -17,7 +17,8 @@ from omegaconf import OmegaConf
 from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog, read_metrics
-from dexvip.train import Trainer, describe_run, log_run_header, override_text, preset_settings
+from dexvip.run_header import describe_run, log_run_header, override_text, preset_settings
+from dexvip.train import Trainer
 from dexvip.validation import check_training_config
 from tests.conftest import compose_config
 
