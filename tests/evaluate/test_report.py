@@ -124,8 +124,12 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     assert "| touch | Success | 100.0 [100.0, 100.0] | 1.00 | 24 | 2 |" in index
     # Functionality pairs only episodes both methods grasped: none here.
     assert "| touch | Functionality | – [–, –] | – | 0 | 2 |" in index
-    # Comparisons stay within one noise setting.
+    # Comparisons stay within one noise setting; the question on noise pairs the noisy runs with the noise-free:
+    # 6 of 12 episodes a seed succeed under noise, all 12 without (ties half: 6 of 24 pairs).
     assert "| dexvip (noise heavy) | Success |" not in index
+    assert ("**Under noise** (success; the paper: 64% under heavy noise against 68% without): dexvip (noise heavy) "
+            "50.0 ± 0.0 (2 seeds) against dexvip 100.0 ± 0.0 (2 seeds), 0.50x; paired P(improvement) of the noisy "
+            "over the noise-free 0.25 (24 pairs, 2 seeds)") in index
     assert "| mug_standin | 12 |" in index and "| cup_standin | 12 |" in index
     # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
     assert re.search(r"^\| graff \| Success \| .* \| 2 \| 1 \|$", index, re.MULTILINE)

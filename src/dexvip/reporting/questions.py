@@ -1,6 +1,7 @@
 """The paper's claims answered from the runs: Posture (does the prior make grasps more human-like?), Success
-against GRAFF, the speed of learning (the paper: DexVIP reaches GRAFF's final success in 20% fewer frames) and
-Functionality of the affordance methods against the controls."""
+against GRAFF, the speed of learning (the paper: DexVIP reaches GRAFF's final success in 20% fewer frames), the
+success kept under noise (the paper: 64% under heavy noise, 68% without) and Functionality of the affordance
+methods against the controls."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from dexvip.metrics import mean_std
 from dexvip.reporting.comparisons import BASELINE, compare_groups, find_row, probability_text
 from dexvip.reporting.formatting import fmt, frames_text, mean_std_text, seeds_text
 from dexvip.reporting.runs import RunData, evaluated
@@ -114,6 +116,31 @@ def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int =
             f"below 1: faster; the paper: 0.8)")
 
 
+def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: float, resamples: int,
+                 seed: int) -> str:
+    """Success of ``reference`` under each noise it ran with against its noise-free runs: the ratio of the means
+    over seeds and the paired P(improvement) of the noisy runs over the noise-free ones. Does the policy keep
+    its success when sensing and actuation are noisy?"""
+    title = "**Under noise** (success; the paper: 64% under heavy noise against 68% without)"
+    noisy = [name for name, runs in groups.items()
+             if runs[0].method == reference and runs[0].variant_reward is None and runs[0].noise != "none"]
+    if not noisy:
+        return f"{title}: n/a (no {reference} runs under noise)"
+    if (missing := _unavailable(groups, reference, *noisy)) is not None:
+        return f"{title}: {missing}"
+    clean = groups[reference]
+    clean_mean = mean_std([r.results["overall"]["success"] for r in evaluated(clean)])[0]
+    parts = []
+    for name in noisy:
+        noisy_mean = mean_std([r.results["overall"]["success"] for r in evaluated(groups[name])])[0]
+        ratio = f"{noisy_mean / clean_mean:.2f}x" if clean_mean > 0 else "ratio n/a"
+        row = compare_groups(groups[name], clean, "success", confidence, resamples, seed)
+        parts.append(f"{name} {_seed_mean_text(groups[name], 'success')} against {reference} "
+                     f"{_seed_mean_text(clean, 'success')}, {ratio}; paired P(improvement) of the noisy over the "
+                     f"noise-free {probability_text(row)} ({row['pairs']} pairs, {seeds_text(row['seeds'])})")
+    return f"{title}: " + "; ".join(parts)
+
+
 def functionality_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
     """Mean Functionality (± std over seeds) of the affordance methods and the controls, and the paired
     P(improvement) of each affordance method over each control: does rewarding the affordance region make
@@ -136,12 +163,14 @@ def functionality_table(groups: dict[str, list[RunData]], confidence: float, res
 
 def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str, confidence: float,
               resamples: int, seed: int) -> list[str]:
-    """The paper's claims answered from these runs: Posture, Success, speed of learning, Functionality."""
+    """The paper's claims answered from these runs: Posture, Success, speed of learning, success under noise,
+    Functionality."""
     return [f"Paired comparisons over episodes of the same seed rank, object and yaw (Functionality and Posture: the "
             f"episodes both grasped); P(improvement): the share of pairs the first does better on (ties half); "
             f"bootstrap {confidence:.0%} intervals.", "",
             f"- {posture_answer(groups, rows, reference)}",
             f"- {success_answer(groups, rows, reference)}",
             f"- {speed_answer(groups, reference)}",
+            f"- {noise_answer(groups, reference, confidence, resamples, seed)}",
             "- **Functionality** of the affordance methods and the controls:", ""] + \
         functionality_table(groups, confidence, resamples, seed)
