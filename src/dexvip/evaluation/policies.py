@@ -28,7 +28,6 @@ class ActorPolicy:
 
     def __init__(self, actor, model_cfg: Any, obs: str, image_size: int, sample: bool = False):
         self.actor = actor
-        self.sample = sample
         self._exploration = ExplorationType.RANDOM if sample else ExplorationType.DETERMINISTIC
         self._spec = (OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig)
                       else dict(model_cfg), obs, image_size, sample)
