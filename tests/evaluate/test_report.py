@@ -124,6 +124,8 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     assert "| touch | Success | 100.0 [100.0, 100.0] | 1.00 | 24 | 2 |" in index
     # Functionality pairs only episodes both methods grasped: none here.
     assert "| touch | Functionality | – [–, –] | – | 0 | 2 |" in index
+    # Each grasp of the made-up runs ends 2 cm from the affordance region.
+    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | 2.0 cm (24 grasps) |" in index
     # Comparisons stay within one noise setting; the question on noise pairs the noisy runs with the noise-free:
     # 6 of 12 episodes a seed succeed under noise, all 12 without (ties half: 6 of 24 pairs).
     assert "| dexvip (noise heavy) | Success |" not in index
@@ -207,8 +209,11 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
             "(24 pairs, 2 seeds)") in questions
     # write_run's training (5000 frames) is one window, and graff's success there is 0.
     assert "n/a (graff's final training success, its window ending at 100k, is 0.0%: there is nothing to reach)" in questions
-    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | n/a (no com runs) | n/a (no noprior runs) |" in questions
-    assert "| com | n/a (no com runs) |  |  |" in questions
+    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | 2.0 cm (24 grasps) | n/a (no com runs) | n/a (no noprior runs) |" in questions
+    assert "Functionality** of the affordance methods and the controls (a grasp is functional with its hand points " \
+        "on average within 3 cm of the region):" in questions
+    assert "| graff | – (2 seeds) | – (no grasp) |" in questions
+    assert "| com | n/a (no com runs) |  |  |  |" in questions
     reproduce = report[report.index("## Reproduce"):]
     assert f"python -m dexvip.report 'dirs=[{compared}]' out_dir={tmp_path / 'report'}" in reproduce
     assert "- `abc1234`: 4 runs" in reproduce and "- `unknown`: 3 runs" in reproduce

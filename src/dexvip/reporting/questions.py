@@ -12,7 +12,7 @@ import numpy as np
 from dexvip.metrics import mean_std
 from dexvip.reporting.comparisons import BASELINE, compare_groups, find_row, probability_text
 from dexvip.reporting.formatting import fmt, frames_text, mean_std_text, seeds_text
-from dexvip.reporting.runs import RunData, evaluated
+from dexvip.reporting.runs import RunData, episode_value, evaluated
 
 AFFORDANCE_METHODS = ("dexvip", "graff")  # rewarded for touching the affordance region
 CONTROLS = ("com", "noprior")  # no affordance reward: what the affordance methods' Functionality is held against
@@ -141,14 +141,26 @@ def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: f
     return f"{title}: " + "; ".join(parts)
 
 
+def grasp_distance_text(runs: Sequence[RunData]) -> str:
+    """The median over the group's successful episodes of the hand points' mean distance to the affordance
+    region at the last step (cm), what Functionality compares with its threshold, and the number of grasps."""
+    distances = [float(row["hand_affordance_distance"]) for r in evaluated(runs) if r.episodes for row in r.episodes
+                 if episode_value(row, "success") and row["hand_affordance_distance"] not in ("", None)]
+    if not distances:
+        return "– (no grasp)"
+    return f"{100.0 * float(np.median(distances)):.1f} cm ({len(distances)} grasps)"
+
+
 def functionality_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
-    """Mean Functionality (± std over seeds) of the affordance methods and the controls, and the paired
-    P(improvement) of each affordance method over each control: does rewarding the affordance region make
-    functional grasps?"""
-    lines = ["| Functionality | mean ± std over seeds | " + " | ".join(f"P(improvement) over {c}" for c in CONTROLS)
-             + " |", "|" + "---|" * (2 + len(CONTROLS))]
+    """Mean Functionality (± std over seeds) of the affordance methods and the controls, how far their grasps
+    are from the affordance region, and the paired P(improvement) of each affordance method over each control:
+    does rewarding the affordance region make functional grasps?"""
+    lines = ["| Functionality | mean ± std over seeds | hand–affordance distance of the grasps (median) | "
+             + " | ".join(f"P(improvement) over {c}" for c in CONTROLS) + " |", "|" + "---|" * (3 + len(CONTROLS))]
     for name in AFFORDANCE_METHODS + CONTROLS:
-        cells = [_unavailable(groups, name) or _seed_mean_text(groups[name], "functionality")]
+        missing = _unavailable(groups, name)
+        cells = [missing or _seed_mean_text(groups[name], "functionality"),
+                 "" if missing else grasp_distance_text(groups[name])]
         for control in CONTROLS:
             if name not in AFFORDANCE_METHODS:
                 cells.append("")
@@ -159,6 +171,15 @@ def functionality_table(groups: dict[str, list[RunData]], confidence: float, res
                 cells.append(f"{probability_text(row)} ({row['pairs']} pairs, {seeds_text(row['seeds'])})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines
+
+
+def _threshold_text(groups: dict[str, list[RunData]]) -> str:
+    """`` (a grasp is functional with its hand points on average within 3 cm of the region)`` from the runs'
+    evaluation protocol; empty without an evaluated run."""
+    threshold = next((r.results["protocol"]["functionality_threshold"] for runs in groups.values()
+                      for r in evaluated(runs)), None)
+    return "" if threshold is None else (f" (a grasp is functional with its hand points on average within "
+                                         f"{100.0 * threshold:g} cm of the region)")
 
 
 def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str, confidence: float,
@@ -172,5 +193,5 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
             f"- {success_answer(groups, rows, reference)}",
             f"- {speed_answer(groups, reference)}",
             f"- {noise_answer(groups, reference, confidence, resamples, seed)}",
-            "- **Functionality** of the affordance methods and the controls:", ""] + \
+            f"- **Functionality** of the affordance methods and the controls{_threshold_text(groups)}:", ""] + \
         functionality_table(groups, confidence, resamples, seed)
