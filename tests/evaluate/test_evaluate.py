@@ -116,24 +116,6 @@ def test_the_sampled_action_is_a_seeded_draw_from_the_gaussian_whose_mean_is_the
     assert abs(float(z.mean())) < 0.02 and abs(float(z.std()) - 1.0) < 0.02
 
 
-def test_a_sampled_evaluation_does_not_depend_on_the_workers(trained):
-    cfg = trained.cfg
-    protocol = smoke_protocol(cfg, stability=False)
-    settings = WorldSettings(OmegaConf.to_container(cfg, resolve=True),
-                             observation_stats(trained.env.transform.state_dict()))
-    specs = episode_schedule(("mug",), 2)
-
-    def rewards(sample: bool, workers: int) -> list[float]:
-        policy = ActorPolicy(trained.actor, cfg.agent.model, "state", 64, sample=sample)
-        evaluation = evaluate_episodes(settings, policy, specs, protocol, PostureJudge(None, {}), worlds=1,
-                                       workers=workers)
-        return [r.result.reward for r in evaluation.records]
-
-    in_process = rewards(True, 1)
-    assert rewards(True, 2) == in_process
-    assert rewards(False, 1) != in_process
-
-
 def test_statistics_refuse_a_normaliser_that_saw_nothing():
     assert observation_stats({"transforms.0.initialized": torch.tensor(False)}) is None
     with pytest.raises(CheckpointError, match="no statistics"):
@@ -197,14 +179,24 @@ def test_robustness_grid_rescales_and_reweighs_the_object(trained, tmp_path, cap
     assert "success (%) by object mass" in capsys.readouterr().out
 
 
-def test_an_eval_option_sets_the_episodes_per_object_and_the_workers(trained, tmp_path):
+def test_an_eval_option_sets_the_episodes_and_the_workers_which_do_not_change_a_sampled_evaluation(trained, tmp_path):
     # The run was trained with the paper's 100 episodes per object and one worker (cfg.eval): the option wins.
     assert (trained.cfg.eval.episodes_per_object, trained.cfg.eval.workers) == (100, 1)
-    run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path}", "eval=paper",
-                        "eval.episodes_per_object=2", "eval.workers=2", "worlds=1", "stability=false"))
-    results = json.loads((tmp_path / "results.json").read_text())
+
+    def evaluate(name: str, workers: int, action: str) -> list[str]:
+        run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path / name}", "eval=paper",
+                            "eval.episodes_per_object=2", f"eval.workers={workers}", "worlds=1", "stability=false",
+                            f"action={action}"))
+        with open(tmp_path / name / "episodes.csv") as handle:
+            return [row["reward"] for row in csv.DictReader(handle)]
+
+    sampled = evaluate("two_workers", 2, "sample")
+    results = json.loads((tmp_path / "two_workers" / "results.json").read_text())
     assert results["episodes"] == 2 and results["workers"] == 2
     assert results["protocol"]["success_window"] == 50  # the option's constants, not the smoke run's 10
+    # Each batch of episodes is seeded from its number, wherever it runs: the same draws on one worker.
+    assert evaluate("one_worker", 1, "sample") == sampled
+    assert evaluate("mean", 1, "mean") != sampled
 
 
 @requires_render
