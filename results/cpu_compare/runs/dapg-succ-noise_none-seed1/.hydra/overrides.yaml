@@ -1,0 +1,3 @@
+- experiment=cpu_compare
+- seed=1
+- method=dapg
