@@ -45,7 +45,7 @@ def episode(name: str, success: bool, stable: bool, posture: float | None, rng) 
 
 def write_run(root, method: str, noise: str, seed: int, success_rate: float, posture: float,
               reward: str | None = None, method_reward: str | None = None, graded_failures: bool = False,
-              code_version: str | None = None):
+              code_version: str | None = None, overrides: list[str] | None = None):
     """A run dir as training and ``python -m dexvip.evaluate`` leave it, with made-up numbers. Without ``reward``
     and ``method_reward`` as older runs, which do not record them; ``graded_failures``: a Posture on failed
     episodes too (the evaluation gives none), so that a method that never grasps still pairs on Posture."""
@@ -55,6 +55,8 @@ def write_run(root, method: str, noise: str, seed: int, success_rate: float, pos
     method_cfg = {"name": method, **({"reward": method_reward} if method_reward else {})}
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(
         {"method": method_cfg, "noise": {"name": noise}, "seed": seed, **({"reward": {"name": reward}} if reward else {})}))
+    if overrides is not None:
+        (run_dir / ".hydra" / "overrides.yaml").write_text(OmegaConf.to_yaml(overrides))
     if code_version:
         (run_dir / "summary.json").write_text(json.dumps({"run": {"method": method, "code_version": code_version}}))
     with (run_dir / "metrics.jsonl").open("w") as handle:
@@ -170,8 +172,10 @@ def compared(tmp_path):
     the noisy variant; graff never grasps, yet has a Posture of 60 on every episode, below dexvip's 70."""
     root = tmp_path / "sweep"
     for seed in (0, 1):
-        write_run(root, "dexvip", "none", seed, 1.0, 70.0, reward="full", method_reward="full", code_version="abc1234")
-        write_run(root, "dexvip", "none", seed, 0.5, 50.0, reward="aff_touch", method_reward="full")
+        write_run(root, "dexvip", "none", seed, 1.0, 70.0, reward="full", method_reward="full", code_version="abc1234",
+                  overrides=["experiment=cpu_compare", f"seed={seed}", "method=dexvip"])
+        write_run(root, "dexvip", "none", seed, 0.5, 50.0, reward="aff_touch", method_reward="full",
+                  overrides=["experiment=cpu_compare", f"seed={seed}", "method=dexvip", "reward=aff_touch"])
         write_run(root, "graff", "none", seed, 0.0, 60.0, reward="aff", method_reward="aff", graded_failures=True,
                   code_version="abc1234")
     write_run(root, "dexvip", "heavy", 0, 0.5, 50.0, reward="aff_touch", method_reward="full")
@@ -216,6 +220,10 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
     assert "| com | n/a (no com runs) |  |  |  |" in questions
     reproduce = report[report.index("## Reproduce"):]
     assert f"python -m dexvip.report 'dirs=[{compared}]' out_dir={tmp_path / 'report'}" in reproduce
+    assert "- dexvip: `python -m dexvip.train -m experiment=cpu_compare method=dexvip seed=0,1`" in reproduce
+    assert ("- dexvip (reward aff_touch): `python -m dexvip.train -m experiment=cpu_compare method=dexvip "
+            "reward=aff_touch seed=0,1`") in reproduce
+    assert "- graff: seeds 0, 1 without `.hydra/overrides.yaml`" in reproduce
     assert "- `abc1234`: 4 runs" in reproduce and "- `unknown`: 3 runs" in reproduce
 
 

@@ -64,6 +64,27 @@ def code_versions(runs: Sequence[RunData]) -> list[str]:
     return [f"- `{version}`: {n} run{'' if n == 1 else 's'}" for version, n in counts.most_common()]
 
 
+def training_commands(groups: dict[str, list[RunData]]) -> list[str]:
+    """One line per group and distinct training command line (``.hydra/overrides.yaml``), its seeds as one
+    multirun sweep; runs without the file are named as such."""
+    lines = []
+    for name, runs in groups.items():
+        seeds: dict[tuple[str, ...], list[int]] = {}
+        unknown = []
+        for run in runs:
+            if run.overrides is None:
+                unknown.append(run.seed)
+                continue
+            others = tuple(o for o in run.overrides if not o.startswith("seed="))
+            seeds.setdefault(others, []).append(run.seed)
+        for others, group_seeds in seeds.items():
+            command = ["python", "-m", "dexvip.train", "-m", *others, f"seed={','.join(map(str, sorted(group_seeds)))}"]
+            lines.append(f"- {name}: `{' '.join(shlex.quote(c) for c in command)}`")
+        if unknown:
+            lines.append(f"- {name}: seeds {', '.join(map(str, sorted(unknown)))} without `.hydra/overrides.yaml`")
+    return lines
+
+
 def figure_sections(groups: dict[str, list[RunData]], reference: str, priors, out: Path, perplexity: float,
                     seed: int) -> list[str]:
     """Draw the figures into ``out``; their sections, or why one is not drawn."""
@@ -139,7 +160,8 @@ def build_report(rcfg: ReportConfig) -> Path:
         lines += ["", "## The scripted oracle (reference for Functionality and Posture)", ""]
         lines += oracle_section(oracle_path, oracle, runs)
     lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, dirs, out), "```", "",
-              "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
+              "The runs' training commands (each run's `.hydra/overrides.yaml`):", ""] + training_commands(groups)
+    lines += ["", "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
               "from the commit):", ""] + code_versions(runs)
     (out / "README.md").write_text("\n".join(lines) + "\n")
     _write_summary_csv(out / "summary.csv", groups)

@@ -42,6 +42,7 @@ class RunData:
     poses: dict | None
     priors_path: str | None
     code_version: str | None  # ``summary.json``'s, written when training ends
+    overrides: list[str] | None  # the training command line's (``.hydra/overrides.yaml``)
 
     @property
     def variant_reward(self) -> str | None:
@@ -111,6 +112,15 @@ def _read_poses(path: Path) -> dict | None:
         return {key: data[key] for key in data.files}
 
 
+def _read_overrides(path: Path) -> list[str] | None:
+    if not path.is_file():
+        return None
+    try:
+        return [str(o) for o in OmegaConf.load(path)]
+    except (OSError, OmegaConfBaseException) as error:
+        raise ReportError(f"{path}: not a list of overrides ({error})") from None
+
+
 def _select(cfg, key: str):
     """``cfg``'s value at ``key``; None without a config, without the key (older runs) or for an unresolvable
     interpolation."""
@@ -145,6 +155,7 @@ def load_run(path: Path) -> RunData:
         robustness=read_json(path / "eval" / "robustness.json"), poses=_read_poses(path / "eval" / "final_poses.npz"),
         priors_path=info.get("priors") or _select(cfg, "priors.path"),
         code_version=summary.get("run", {}).get("code_version"),
+        overrides=_read_overrides(path / ".hydra" / "overrides.yaml"),
     )
 
 
