@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The headline command at each noise level over four seeds: `python -m dexvip.train reward=full noise=<n>
+# seed=<s>` (the quickstart as users run it: two collector processes, noise_schedule=success, 1.8M frames),
+# each run evaluated after training on 20 episodes per object under the noise it trained with. Seed by seed,
+# noise-free first, so that every finished seed compares its noisy runs with its own noise-free one. Every job
+# resumes in place and a finished, evaluated job is skipped: after an interruption rerun this script as it is.
+# Evaluated runs are archived in results/noise_heavy/quickstart_runs/ (bench/sweep_archive.sh), then
+#   python bench/learning_windows.py 'none/seed 0=results/noise_heavy/quickstart_runs/noise_none-seed0' ...
+# puts them side by side per 100k-frame window. Arguments are added to every job's overrides; SEEDS, SWEEP_DIR
+# and ARCHIVE replace the defaults below. The exit status says whether any job failed.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+seeds=${SEEDS:-"0 1 2 3"}
+sweep_dir=${SWEEP_DIR:-outputs/sweeps/noise_seeds}
+archive=${ARCHIVE:-results/noise_heavy/quickstart_runs}
+source bench/sweep_archive.sh
+restore_archive
+for seed in $seeds; do
+  for noise in none heavy light; do
+    sweep reward=full noise="$noise" seed="$seed" resume=auto eval.after_training_episodes_per_object=20 \
+      hydra.sweep.dir="$sweep_dir" 'hydra.sweep.subdir=noise_${noise.name}-seed${seed}' "$@"
+  done
+done
+exit $failed
