@@ -1,6 +1,7 @@
 """The same seed trains the same run: with one collector process and with two, the first 10k frames give the
 same metrics and the same weights bit for bit (tolerance 0; a collector process seeds its worlds and noise from
-the run's seed and its index, and the batch gathers the processes in a fixed order)."""
+the run's seed and its index, and the batch gathers the processes in a fixed order), the two runs training at
+the same time."""
 
 from __future__ import annotations
 
@@ -8,17 +9,17 @@ import pytest
 import torch
 
 from dexvip.checkpoint import load_checkpoint
-from tests.train.test_train import data_fields, records, train
+from tests.train.test_train import data_fields, records, train_at_once
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("workers", [1, 2])
 def test_the_same_seed_gives_the_same_first_10k_frames(tmp_path, workers):
     runs = [tmp_path / "first", tmp_path / "second"]
-    for run in runs:
-        result = train(f"hydra.run.dir={run}", f"collector.workers={workers}", "collector.frames_per_batch=1000",
-                       "collector.total_frames=10000", "checkpoint_interval=10000", "eval.after_training=false",
-                       "seed=3", timeout=300)
+    results = train_at_once(*([f"hydra.run.dir={run}", f"collector.workers={workers}", "collector.frames_per_batch=1000",
+                               "collector.total_frames=10000", "checkpoint_interval=10000", "eval.after_training=false",
+                               "seed=3"] for run in runs))
+    for result in results:
         assert result.returncode == 0, result.stderr[-2000:]
     first, second = (records(run) for run in runs)
     assert [r["frames"] for r in first] == list(range(1000, 10001, 1000))

@@ -27,12 +27,35 @@ REPO = Path(__file__).resolve().parents[2]
 TIMING = {"wall_seconds", "fps", "collect_fps"}
 
 
+def _train_command(overrides) -> list[str]:
+    return [sys.executable, "-m", "dexvip.train", "experiment=smoke", *overrides]
+
+
+def _train_env() -> dict[str, str]:
+    return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HYDRA_FULL_ERROR": "0"}
+
+
 def train(*overrides: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "HYDRA_FULL_ERROR": "0"}
-    return subprocess.run(
-        [sys.executable, "-m", "dexvip.train", "experiment=smoke", *overrides],
-        cwd=REPO, capture_output=True, text=True, timeout=timeout, env=env,
-    )
+    return subprocess.run(_train_command(overrides), cwd=REPO, capture_output=True, text=True, timeout=timeout,
+                          env=_train_env())
+
+
+def train_at_once(*runs: list[str], timeout: float = 300) -> list[subprocess.CompletedProcess]:
+    """``train`` with each list of overrides, all at the same time (the runs a test compares are independent,
+    and a run's results must not depend on what else the machine runs)."""
+    processes = [subprocess.Popen(_train_command(overrides), cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True, env=_train_env()) for overrides in runs]
+    try:
+        results = []
+        for process in processes:
+            stdout, stderr = process.communicate(timeout=timeout)
+            results.append(subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr))
+        return results
+    finally:
+        for process in processes:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
 
 
 def records(run_dir: Path) -> list[dict]:
@@ -94,9 +117,9 @@ def test_the_run_header_names_the_command_line_overrides(caplog):
 @pytest.mark.slow
 def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
-    assert train(f"hydra.run.dir={whole}", "collector.total_frames=600", "eval.after_training=false").returncode == 0
-    first = train(f"hydra.run.dir={part}", "collector.total_frames=400", "eval.after_training=false")
-    assert first.returncode == 0, first.stderr[-2000:]
+    for result in train_at_once([f"hydra.run.dir={whole}", "collector.total_frames=600", "eval.after_training=false"],
+                                [f"hydra.run.dir={part}", "collector.total_frames=400", "eval.after_training=false"]):
+        assert result.returncode == 0, result.stderr[-2000:]
     resumed = train(f"hydra.run.dir={part}", "collector.total_frames=600", "eval.after_training=false", "resume=true")
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     uninterrupted, continued = records(whole), records(part)
@@ -139,9 +162,10 @@ def test_the_noise_ramp_counts_every_collector_process_frames_into_the_checkpoin
 def test_before_the_success_ramp_opens_a_noisy_run_is_the_noise_free_run(tmp_path):
     runs = {"none": ["noise=none"], "gated": ["noise=heavy", "noise.ramp_success=[0.5,1.0]"]}
     rows, output = {}, {}
-    for name, overrides in runs.items():
-        result = train(f"hydra.run.dir={tmp_path / name}", "collector.workers=2", "collector.frames_per_batch=400",
-                       "collector.total_frames=800", "eval.after_training=false", *overrides)
+    results = train_at_once(*([f"hydra.run.dir={tmp_path / name}", "collector.workers=2", "collector.frames_per_batch=400",
+                                "collector.total_frames=800", "eval.after_training=false", *overrides]
+                               for name, overrides in runs.items()))
+    for name, result in zip(runs, results):
         assert result.returncode == 0, result.stderr[-2000:]
         rows[name], output[name] = [data_fields(r) for r in records(tmp_path / name)], result.stdout + result.stderr
     assert "noise=heavy (rising from 0 as training success goes from 0.5 to 1)" in output["gated"]
