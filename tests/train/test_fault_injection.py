@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.slow
-def test_two_hard_kills_leave_a_consistent_run(tmp_path):
+def test_three_hard_kills_leave_a_consistent_run(tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     result = subprocess.run(
         [sys.executable, "bench/fault_injection.py", "--kills", "3", "--total-frames", "2400",
