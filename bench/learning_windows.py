@@ -1,13 +1,17 @@
 """Training runs side by side, per window of frames: a markdown table and, with ``--figure``, their curves.
 
     python bench/learning_windows.py none=outputs/runs/a heavy=outputs/runs/b [--window 100000]
-        [--metrics success_rate,lift_rate,kl_approx] [--figure docs/figure.png]
+        [--metrics success_rate,lift_rate,kl_approx] [--figure docs/figure.png] [--against none --from 1000000]
 
 Each ``label=run_dir`` reads ``<run_dir>/metrics.jsonl`` (one record per PPO iteration). A window's value is
 the mean over the iterations whose ``frames`` fall in (start, start + window]; a run shorter than a window
 leaves its cell empty. The figure plots the first metric per window, one line per run (runs whose labels
 share the text before a ``/`` share a colour: seeds of one setting). ``dexvip.report`` groups runs by method
 and noise; this compares any runs, e.g. settings of one method that its groups would merge.
+
+``--against none`` adds a table of ratios: each run labelled ``<setting>/<rest>`` against the run labelled
+``none/<rest>`` (the same seed), in the first metric per window from ``--from`` frames on, in its mean over
+those windows, and in evaluation success (``<run_dir>/eval/results.json``) where both runs have one.
 """
 
 from __future__ import annotations
@@ -76,24 +80,63 @@ def figure(runs: dict[str, list[dict]], metric: str, window: int, windows: int, 
     fig.savefig(path, dpi=120)
 
 
+def ratio(value: float | None, reference: float | None, digits: int = 3) -> str:
+    if value is None or reference is None:
+        return ""
+    times = f"{value / reference:.3g}×" if reference else "n/a"
+    return f"{value:.{digits}f} / {reference:.{digits}f} = {times}"
+
+
+def evaluation_success(run_dir: Path) -> float | None:
+    path = run_dir / "eval" / "results.json"
+    return json.loads(path.read_text())["overall"]["success"] if path.is_file() else None
+
+
+def against_table(runs: dict[str, list[dict]], dirs: dict[str, Path], reference: str, metric: str, window: int,
+                  windows: int, start: int) -> list[str]:
+    first = start // window
+    heads = [f"{k * window / 1e6:.1f}–{(k + 1) * window / 1e6:.1f}M" for k in range(first, windows)]
+    span = f"{first * window / 1e6:.1f}–{windows * window / 1e6:.1f}M"
+    lines = [f"**{metric} against {reference}** (this run / the {reference} run of the same label after the `/`)", "",
+             "| run | " + " | ".join(heads) + f" | mean {span} | evaluation success |", "|---" * (len(heads) + 3) + "|"]
+    for label, rows in runs.items():
+        setting, sep, rest = label.partition("/")
+        base = f"{reference}/{rest}"
+        if not sep or setting == reference or base not in runs:
+            continue
+        mine = window_means(rows, metric, window, windows)[first:]
+        theirs = window_means(runs[base], metric, window, windows)[first:]
+        cells = [ratio(a, b) for a, b in zip(mine, theirs)]
+        paired = [(a, b) for a, b in zip(mine, theirs) if a is not None and b is not None]
+        mean = ratio(*map(float, np.mean(paired, axis=0))) if paired else ""
+        evaluation = ratio(evaluation_success(dirs[label]), evaluation_success(dirs[base]), digits=1)
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {mean} | {evaluation} |")
+    return lines + [""]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="label=run_dir")
     parser.add_argument("--window", type=int, default=100_000, help="frames per window")
     parser.add_argument("--metrics", default=DEFAULT_METRICS, help="comma-separated metrics.jsonl keys")
     parser.add_argument("--figure", type=Path, help="write the first metric's curves to this PNG")
+    parser.add_argument("--against", help="the setting (label before the /) the other runs are divided by")
+    parser.add_argument("--from", dest="start", type=int, default=0, help="with --against: the first window's start")
     args = parser.parse_args(argv)
     runs: dict[str, list[dict]] = {}
+    dirs: dict[str, Path] = {}
     for item in args.runs:
         label, sep, run_dir = item.partition("=")
         if not sep:
             raise SystemExit(f"error: {item!r} is not label=run_dir")
-        runs[label] = read_metrics(Path(run_dir))
+        runs[label], dirs[label] = read_metrics(Path(run_dir)), Path(run_dir)
     last = max(rows[-1]["frames"] for rows in runs.values() if rows)
     windows = -(-last // args.window)
     metrics = args.metrics.split(",")
     for metric in metrics:
         print("\n".join(table(runs, metric, args.window, windows)))
+    if args.against:
+        print("\n".join(against_table(runs, dirs, args.against, metrics[0], args.window, windows, args.start)))
     if args.figure:
         figure(runs, metrics[0], args.window, windows, args.figure)
         print(f"figure: {args.figure}", file=sys.stderr)
