@@ -218,6 +218,13 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
         "on average within 3 cm of the region):" in questions
     assert "| graff | – (2 seeds) | – (no grasp) |" in questions
     assert "| com | n/a (no com runs) |  |  |  |" in questions
+    assert ("**Answer** (is dexvip's Posture higher than graff's and noprior's? Posture is measured on successful "
+            "grasps): against graff: yes; against noprior: cannot be told (no noprior runs).") in questions
+    assert "**Answer** (is dexvip's Success at least graff's?): yes, higher." in questions
+    assert ("**Answer** (is the Functionality of dexvip and graff higher than com's and noprior's? Functionality is "
+            "measured on successful grasps): dexvip against com: cannot be told (no com runs); dexvip against "
+            "noprior: cannot be told (no noprior runs); graff against com: cannot be told (no com runs); graff "
+            "against noprior: cannot be told (no noprior runs).") in questions
     reproduce = report[report.index("## Reproduce"):]
     assert f"python -m dexvip.report 'dirs=[{compared}]' out_dir={tmp_path / 'report'}" in reproduce
     assert "- dexvip: `python -m dexvip.train -m experiment=cpu_compare method=dexvip seed=0,1`" in reproduce
@@ -267,7 +274,8 @@ def test_frames_to_reach_graffs_final_training_success(tmp_path):
     answer = speed_answer(groups, "dexvip")
     assert ("graff's final 50.0% (its window ending at 500k) is reached by dexvip (1 seed) at 300k frames, "
             "graff (2 seeds) at 500k frames") in answer
-    assert "ratio 0.60" in answer
+    assert answer.endswith("ratio 0.60 (dexvip's frames / graff's, below 1: faster; the paper: 0.8). **Answer** (does "
+                           "dexvip reach graff's final training success in fewer frames?): yes.")
 
 
 def test_a_graff_that_never_grasped_leaves_nothing_to_reach(tmp_path):
@@ -276,14 +284,36 @@ def test_a_graff_that_never_grasped_leaves_nothing_to_reach(tmp_path):
     groups = group_runs([load_run(path) for path in sorted(tmp_path.iterdir())])
     answer = speed_answer(groups, "dexvip")
     assert answer.endswith("n/a (graff's final training success, its window ending at 300k, is 0.0%: there is "
-                           "nothing to reach)")
+                           "nothing to reach). **Answer** (does dexvip reach graff's final training success in fewer "
+                           "frames?): not tested: graff did not learn.")
+
+
+def test_a_graff_that_trained_to_some_success_but_never_grasped_in_evaluation_is_no_level_to_reach(tmp_path):
+    write_run(tmp_path, "dexvip", "none", 0, 1.0, 70.0)
+    graff = write_run(tmp_path, "graff", "none", 0, 0.0, 0.0)
+    (graff / "metrics.jsonl").write_text(json.dumps({"frames": 1000, "success_rate": 0.02}) + "\n")
+    groups = group_runs([load_run(path) for path in sorted(tmp_path.iterdir())])
+    assert speed_answer(groups, "dexvip").endswith(
+        "not tested: graff (12 episodes) made no successful grasp in evaluation, so its final training success "
+        "(2.0%) is no level of skill to reach.")
 
 
 def test_a_reference_below_graffs_final_success_does_not_reach_it(tmp_path):
     groups = training_groups(tmp_path, [20, 30, 40, 45, 45])
     assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), 50.0) is None
     answer = speed_answer(groups, "dexvip")
-    assert "dexvip (1 seed): not reached (by 500k), graff (2 seeds) at 500k frames; ratio n/a" in answer
+    assert answer.endswith("dexvip (1 seed): not reached (by 500k), graff (2 seeds) at 500k frames; ratio n/a. "
+                           "**Answer** (does dexvip reach graff's final training success in fewer frames?): no, dexvip "
+                           "did not reach it.")
+
+
+@pytest.mark.parametrize(("dexvip_success", "answer"), [(0.5, "yes, as high (the interval of the paired difference "
+                                                                 "holds 0)"), (0.0, "no, lower"), (1.0, "yes, higher")])
+def test_the_success_answer_reads_the_interval_of_the_paired_difference(tmp_path, dexvip_success, answer):
+    write_run(tmp_path / "sweep", "dexvip", "none", 0, dexvip_success, 70.0)
+    write_run(tmp_path / "sweep", "graff", "none", 0, 0.5, 60.0)
+    report = build(tmp_path, tmp_path / "sweep")
+    assert f"**Answer** (is dexvip's Success at least graff's?): {answer}." in report
 
 
 ORACLE = {  # the format of results/oracle/metrics/results.json (write_evaluation), two of its objects and one more

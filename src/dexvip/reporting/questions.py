@@ -19,20 +19,69 @@ CONTROLS = ("com", "noprior")  # no affordance reward: what the affordance metho
 LEARNING_WINDOW = 100_000  # frames over which the speed-of-learning answer averages the training success
 
 
-def _unavailable(groups: dict[str, list[RunData]], *names: str) -> str | None:
-    """``n/a (no graff runs)`` or ``n/a (graff not evaluated)`` for the first of ``names`` that has no evaluated
-    runs; None if all have."""
+def _missing(groups: dict[str, list[RunData]], *names: str) -> str | None:
+    """``no graff runs`` or ``graff not evaluated`` for the first of ``names`` that has no evaluated runs; None
+    if all have."""
     for name in names:
         if name not in groups:
-            return f"n/a (no {name} runs)"
+            return f"no {name} runs"
         if not evaluated(groups[name]):
-            return f"n/a ({name} not evaluated)"
+            return f"{name} not evaluated"
     return None
+
+
+def _unavailable(groups: dict[str, list[RunData]], *names: str) -> str | None:
+    """``n/a (no graff runs)``: ``_missing`` as a table cell or an answer."""
+    missing = _missing(groups, *names)
+    return None if missing is None else f"n/a ({missing})"
 
 
 def _no_comparison(groups: dict[str, list[RunData]], reference: str, other: str) -> str:
     """Why ``comparison_rows`` holds no comparison of ``reference`` with ``other``."""
     return _unavailable(groups, reference, other) or f"n/a ({other} not evaluated under the noise of {reference})"
+
+
+def _episodes_without_grasp(groups: dict[str, list[RunData]], name: str) -> int | None:
+    """The number of evaluation episodes of ``name`` if none of them is a successful grasp; None if one is (or
+    the group has none)."""
+    with_eval = evaluated(groups.get(name, []))
+    if not with_eval or any(int(r.results["overall"]["successes"]) for r in with_eval):
+        return None
+    return sum(int(r.results["overall"]["episodes"]) for r in with_eval)
+
+
+def _no_grasp(groups: dict[str, list[RunData]], *names: str) -> str | None:
+    """``graff (120 episodes) made no successful grasp in evaluation`` for those of ``names`` that made none."""
+    counts = {name: n for name in names if (n := _episodes_without_grasp(groups, name)) is not None}
+    if not counts:
+        return None
+    return " and ".join(f"{name} ({n} episodes)" for name, n in counts.items()) + " made no successful grasp in evaluation"
+
+
+def _verdict(row: dict | None, higher: str = "yes") -> str | None:
+    """From the interval of the mean paired difference: ``higher`` above 0, ``no`` below it, ``not shown`` when it
+    holds 0; None without pairs."""
+    if row is None or not row["pairs"]:
+        return None
+    if row["ci_low"] > 0:
+        return higher
+    if row["ci_high"] < 0:
+        return "no, lower"
+    return "not shown (the interval holds 0)"
+
+
+def _answer(question: str, parts: Sequence[str]) -> str:
+    return f". **Answer** ({question}): " + "; ".join(parts) + "."
+
+
+def _pair_verdict(groups: dict[str, list[RunData]], row: dict | None, first: str, other: str, higher: str = "yes") -> str:
+    """The verdict of ``first`` against ``other``, or why there is none (a group without grasps, or without
+    runs)."""
+    verdict = _verdict(row, higher)
+    if verdict is not None:
+        return f"against {other}: {verdict}"
+    reason = _missing(groups, first, other) or _no_grasp(groups, first, other) or "no episode both grasped"
+    return f"against {other}: cannot be told ({reason})"
 
 
 def _seed_mean_text(runs: Sequence[RunData], metric: str) -> str:
@@ -51,7 +100,11 @@ def posture_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], refer
                                         f"P(improvement) {probability_text(row)}, mean paired difference "
                                         f"{fmt(row['difference'])} [{fmt(row['ci_low'])}, {fmt(row['ci_high'])}] "
                                         f"({row['pairs']} pairs, {seeds_text(row['seeds'])})"))
-    return "**Posture**: " + "; ".join(parts)
+    verdicts = [_pair_verdict(groups, find_row(rows, other, "posture"), reference, other)
+                for other in (BASELINE, "noprior")]
+    return "**Posture**: " + "; ".join(parts) + _answer(
+        f"is {reference}'s Posture higher than {BASELINE}'s and noprior's? Posture is measured on successful grasps",
+        verdicts)
 
 
 def success_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], reference: str) -> str:
@@ -59,9 +112,13 @@ def success_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], refer
     row = find_row(rows, BASELINE, "success")
     if row is None:
         return f"**Success** of {reference} vs {BASELINE}: {_no_comparison(groups, reference, BASELINE)}"
+    verdict = _verdict(row, "yes, higher") or "cannot be told (no paired episodes)"
+    if verdict.startswith("not shown"):
+        verdict = "yes, as high (the interval of the paired difference holds 0)"
     return (f"**Success** (mean ± std over seeds): {reference} {_seed_mean_text(groups[reference], 'success')} vs "
             f"{BASELINE} {_seed_mean_text(groups[BASELINE], 'success')}; paired P(improvement) {probability_text(row)} "
-            f"({row['pairs']} pairs, {seeds_text(row['seeds'])})")
+            f"({row['pairs']} pairs, {seeds_text(row['seeds'])})" +
+            _answer(f"is {reference}'s Success at least {BASELINE}'s?", [verdict]))
 
 
 def window_means(metrics: Sequence[dict], window: int) -> dict[int, float]:
@@ -102,18 +159,25 @@ def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int =
         if not curves[name]:
             return f"{title}: n/a (no {name} run has metrics.jsonl)"
     level_end, level = curves[BASELINE][-1]
+    question = f"does {reference} reach {BASELINE}'s final training success in fewer frames?"
     if level <= 0.0:
         return (f"{title}: n/a ({BASELINE}'s final training success, its window ending at {frames_text(level_end)}, is "
-                f"0.0%: there is nothing to reach)")
+                f"0.0%: there is nothing to reach)" + _answer(question, [f"not tested: {BASELINE} did not learn"]))
     reached = {name: frames_to_reach(curve, level) for name, curve in curves.items()}
     seeds = {name: seeds_text(sum(1 for r in groups[name] if r.metrics)) for name in curves}
     text = f"{title}: {BASELINE}'s final {level:.1f}% (its window ending at {frames_text(level_end)}) is reached by " + \
         ", ".join(f"{name} ({seeds[name]}) at {frames_text(reached[name])} frames" if reached[name] is not None
                   else f"{name} ({seeds[name]}): not reached (by {frames_text(curves[name][-1][0])})" for name in curves)
+    if (never := _no_grasp(groups, BASELINE)) is not None:
+        verdict = f"not tested: {never}, so its final training success ({level:.1f}%) is no level of skill to reach"
+    elif reached[reference] is None:
+        verdict = f"no, {reference} did not reach it"
+    else:
+        verdict = "yes" if reached[reference] < reached[BASELINE] else "no"
     if reached[reference] is None:
-        return f"{text}; ratio n/a"
+        return f"{text}; ratio n/a" + _answer(question, [verdict])
     return (f"{text}; ratio {reached[reference] / reached[BASELINE]:.2f} ({reference}'s frames / {BASELINE}'s, "
-            f"below 1: faster; the paper: 0.8)")
+            f"below 1: faster; the paper: 0.8)" + _answer(question, [verdict]))
 
 
 def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: float, resamples: int,
@@ -173,6 +237,20 @@ def functionality_table(groups: dict[str, list[RunData]], confidence: float, res
     return lines
 
 
+def functionality_answer(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> str:
+    """Whether each affordance method's Functionality is higher than each control's, on their paired grasps."""
+    verdicts = []
+    for name in AFFORDANCE_METHODS:
+        for control in CONTROLS:
+            row = None if _missing(groups, name, control) else \
+                compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
+            verdicts.append(f"{name} {_pair_verdict(groups, row, name, control)}")
+    controls = "'s and ".join(CONTROLS)
+    question = (f"is the Functionality of {' and '.join(AFFORDANCE_METHODS)} higher than {controls}'s? "
+                f"Functionality is measured on successful grasps")
+    return _answer(question, verdicts).removeprefix(". ")
+
+
 def _threshold_text(groups: dict[str, list[RunData]]) -> str:
     """`` (a grasp is functional with its hand points on average within 3 cm of the region)`` from the runs'
     evaluation protocol; empty without an evaluated run."""
@@ -194,4 +272,5 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
             f"- {speed_answer(groups, reference)}",
             f"- {noise_answer(groups, reference, confidence, resamples, seed)}",
             f"- **Functionality** of the affordance methods and the controls{_threshold_text(groups)}:", ""] + \
-        functionality_table(groups, confidence, resamples, seed)
+        functionality_table(groups, confidence, resamples, seed) + \
+        ["", functionality_answer(groups, confidence, resamples, seed)]
