@@ -133,7 +133,8 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     assert "| dexvip (noise heavy) | Success |" not in index
     assert ("**Under noise** (success; the paper: 64% under heavy noise against 68% without): dexvip (noise heavy) "
             "50.0 ± 0.0 (2 seeds) against dexvip 100.0 ± 0.0 (2 seeds), 0.50x; paired P(improvement) of the noisy "
-            "over the noise-free 0.25 (24 pairs, 2 seeds)") in index
+            "over the noise-free 0.25 (24 pairs, 2 seeds). **Answer** (does dexvip keep its noise-free Success under "
+            "noise?): dexvip (noise heavy): no, lower.") in index
     assert "| mug_standin | 12 |" in index and "| cup_standin | 12 |" in index
     # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
     assert re.search(r"^\| graff \| Success \| .* \| 2 \| 1 \|$", index, re.MULTILINE)

@@ -70,6 +70,12 @@ def _verdict(row: dict | None, higher: str = "yes") -> str | None:
     return "not shown (the interval holds 0)"
 
 
+def _at_least(row: dict) -> str:
+    """``_verdict`` for "at least as high": an interval holding 0 is a yes."""
+    verdict = _verdict(row, "yes, higher") or "cannot be told (no paired episodes)"
+    return "yes, as high (the interval of the paired difference holds 0)" if verdict.startswith("not shown") else verdict
+
+
 def _answer(question: str, parts: Sequence[str]) -> str:
     return f". **Answer** ({question}): " + "; ".join(parts) + "."
 
@@ -112,13 +118,10 @@ def success_answer(groups: dict[str, list[RunData]], rows: Sequence[dict], refer
     row = find_row(rows, BASELINE, "success")
     if row is None:
         return f"**Success** of {reference} vs {BASELINE}: {_no_comparison(groups, reference, BASELINE)}"
-    verdict = _verdict(row, "yes, higher") or "cannot be told (no paired episodes)"
-    if verdict.startswith("not shown"):
-        verdict = "yes, as high (the interval of the paired difference holds 0)"
     return (f"**Success** (mean ± std over seeds): {reference} {_seed_mean_text(groups[reference], 'success')} vs "
             f"{BASELINE} {_seed_mean_text(groups[BASELINE], 'success')}; paired P(improvement) {probability_text(row)} "
             f"({row['pairs']} pairs, {seeds_text(row['seeds'])})" +
-            _answer(f"is {reference}'s Success at least {BASELINE}'s?", [verdict]))
+            _answer(f"is {reference}'s Success at least {BASELINE}'s?", [_at_least(row)]))
 
 
 def window_means(metrics: Sequence[dict], window: int) -> dict[int, float]:
@@ -194,7 +197,7 @@ def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: f
         return f"{title}: {missing}"
     clean = groups[reference]
     clean_mean = mean_std([r.results["overall"]["success"] for r in evaluated(clean)])[0]
-    parts = []
+    parts, verdicts = [], []
     for name in noisy:
         noisy_mean = mean_std([r.results["overall"]["success"] for r in evaluated(groups[name])])[0]
         ratio = f"{noisy_mean / clean_mean:.2f}x" if clean_mean > 0 else "ratio n/a"
@@ -202,7 +205,9 @@ def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: f
         parts.append(f"{name} {_seed_mean_text(groups[name], 'success')} against {reference} "
                      f"{_seed_mean_text(clean, 'success')}, {ratio}; paired P(improvement) of the noisy over the "
                      f"noise-free {probability_text(row)} ({row['pairs']} pairs, {seeds_text(row['seeds'])})")
-    return f"{title}: " + "; ".join(parts)
+        verdicts.append(f"{name}: {_at_least(row)}")
+    return f"{title}: " + "; ".join(parts) + _answer(f"does {reference} keep its noise-free Success under noise?",
+                                                     verdicts)
 
 
 def grasp_distance_text(runs: Sequence[RunData]) -> str:
