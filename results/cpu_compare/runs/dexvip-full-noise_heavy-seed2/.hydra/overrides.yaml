@@ -1,0 +1,4 @@
+- experiment=cpu_compare
+- seed=2
+- method=dexvip
+- noise=heavy
