@@ -1,0 +1,3 @@
+- experiment=cpu_compare
+- seed=2
+- method=dapg
