@@ -6,17 +6,18 @@
 # resumes in place and a finished, evaluated job is skipped: after an interruption rerun this script as it is.
 # Evaluated runs are archived in results/noise_heavy/quickstart_runs/ (bench/sweep_archive.sh), then
 #   python bench/learning_windows.py 'none/seed 0=results/noise_heavy/quickstart_runs/noise_none-seed0' ...
-# puts them side by side per 100k-frame window. Arguments are added to every job's overrides; SEEDS, SWEEP_DIR
-# and ARCHIVE replace the defaults below. The exit status says whether any job failed.
+# puts them side by side per 100k-frame window. Arguments are added to every job's overrides; SEEDS, NOISES,
+# SWEEP_DIR and ARCHIVE replace the defaults below (NOISES="none heavy" runs the target's pair first). The exit status says whether any job failed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 seeds=${SEEDS:-"0 1 2 3"}
+noises=${NOISES:-"none heavy light"}
 sweep_dir=${SWEEP_DIR:-outputs/sweeps/noise_seeds}
 archive=${ARCHIVE:-results/noise_heavy/quickstart_runs}
 source bench/sweep_archive.sh
 restore_archive
 for seed in $seeds; do
-  for noise in none heavy light; do
+  for noise in $noises; do
     sweep reward=full noise="$noise" seed="$seed" resume=auto eval.after_training_episodes_per_object=20 \
       hydra.sweep.dir="$sweep_dir" 'hydra.sweep.subdir=noise_${noise.name}-seed${seed}' "$@"
   done
