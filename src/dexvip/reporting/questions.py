@@ -80,10 +80,10 @@ def _answer(question: str, parts: Sequence[str]) -> str:
     return f". **Answer** ({question}): " + "; ".join(parts) + "."
 
 
-def _pair_verdict(groups: dict[str, list[RunData]], row: dict | None, first: str, other: str, higher: str = "yes") -> str:
+def _pair_verdict(groups: dict[str, list[RunData]], row: dict | None, first: str, other: str) -> str:
     """The verdict of ``first`` against ``other``, or why there is none (a group without grasps, or without
     runs)."""
-    verdict = _verdict(row, higher)
+    verdict = _verdict(row)
     if verdict is not None:
         return f"against {other}: {verdict}"
     reason = _missing(groups, first, other) or _no_grasp(groups, first, other) or "no episode both grasped"
@@ -220,10 +220,19 @@ def grasp_distance_text(runs: Sequence[RunData]) -> str:
     return f"{100.0 * float(np.median(distances)):.1f} cm ({len(distances)} grasps)"
 
 
-def functionality_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
+def functionality_comparisons(groups: dict[str, list[RunData]], confidence: float, resamples: int,
+                              seed: int) -> dict[tuple[str, str], dict | None]:
+    """The paired Functionality comparison of each affordance method with each control, keyed (method, control);
+    None where either group has no evaluated runs."""
+    return {(name, control): None if _missing(groups, name, control) else
+            compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
+            for name in AFFORDANCE_METHODS for control in CONTROLS}
+
+
+def functionality_table(groups: dict[str, list[RunData]], comparisons: dict[tuple[str, str], dict | None]) -> list[str]:
     """Mean Functionality (± std over seeds) of the affordance methods and the controls, how far their grasps
-    are from the affordance region, and the paired P(improvement) of each affordance method over each control:
-    does rewarding the affordance region make functional grasps?"""
+    are from the affordance region, and the paired P(improvement) of each affordance method over each control
+    (``functionality_comparisons``): does rewarding the affordance region make functional grasps?"""
     lines = ["| Functionality | mean ± std over seeds | hand–affordance distance of the grasps (median) | "
              + " | ".join(f"P(improvement) over {c}" for c in CONTROLS) + " |", "|" + "---|" * (3 + len(CONTROLS))]
     for name in AFFORDANCE_METHODS + CONTROLS:
@@ -236,20 +245,15 @@ def functionality_table(groups: dict[str, list[RunData]], confidence: float, res
             elif (missing := _unavailable(groups, name, control)) is not None:
                 cells.append(missing)
             else:
-                row = compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
+                row = comparisons[name, control]
                 cells.append(f"{probability_text(row)} ({row['pairs']} pairs, {seeds_text(row['seeds'])})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return lines
 
 
-def functionality_answer(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> str:
+def functionality_answer(groups: dict[str, list[RunData]], comparisons: dict[tuple[str, str], dict | None]) -> str:
     """Whether each affordance method's Functionality is higher than each control's, on their paired grasps."""
-    verdicts = []
-    for name in AFFORDANCE_METHODS:
-        for control in CONTROLS:
-            row = None if _missing(groups, name, control) else \
-                compare_groups(groups[name], groups[control], "functionality", confidence, resamples, seed)
-            verdicts.append(f"{name} {_pair_verdict(groups, row, name, control)}")
+    verdicts = [f"{name} {_pair_verdict(groups, row, name, control)}" for (name, control), row in comparisons.items()]
     controls = "'s and ".join(CONTROLS)
     question = (f"is the Functionality of {' and '.join(AFFORDANCE_METHODS)} higher than {controls}'s? "
                 f"Functionality is measured on successful grasps")
@@ -269,6 +273,7 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
               resamples: int, seed: int) -> list[str]:
     """The paper's claims answered from these runs: Posture, Success, speed of learning, success under noise,
     Functionality."""
+    comparisons = functionality_comparisons(groups, confidence, resamples, seed)
     return [f"Paired comparisons over episodes of the same seed rank, object and yaw (Functionality and Posture: the "
             f"episodes both grasped); P(improvement): the share of pairs the first does better on (ties half); "
             f"bootstrap {confidence:.0%} intervals.", "",
@@ -277,5 +282,4 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
             f"- {speed_answer(groups, reference)}",
             f"- {noise_answer(groups, reference, confidence, resamples, seed)}",
             f"- **Functionality** of the affordance methods and the controls{_threshold_text(groups)}:", ""] + \
-        functionality_table(groups, confidence, resamples, seed) + \
-        ["", functionality_answer(groups, confidence, resamples, seed)]
+        functionality_table(groups, comparisons) + ["", functionality_answer(groups, comparisons)]
