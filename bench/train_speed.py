@@ -10,7 +10,9 @@ Rows, measured in interleaved blocks (each row once per block, in rotating order
             batch of the same policy on the run's worlds (20 in the quickstart), split over 2 threads (one per
             core: MuJoCo releases the GIL); each replay is checked to end in the recorded final state
 With ``--baseline-src DIR`` (another checkout's ``src``, e.g. of the previous commit) a ``baseline`` train row
-runs that code in the same blocks, for an A/B of the loop. With ``--collector ray`` a ``ray`` row runs the same
+runs that code in the same blocks, for an A/B of the loop. Each ``--variant LABEL OVERRIDE...`` adds a train
+row of this code with those overrides over the others (e.g. ``--variant noslip0 env.physics.noslip_iterations=0``),
+for an A/B of settings. With ``--collector ray`` a ``ray`` row runs the same
 loop with ``collector=ray`` (the same workers as actors of a local Ray the run starts; ``.[cluster]``) beside
 the ``train`` row's collector processes (TorchRL's MultiSyncCollector). ``--scaling worlds|workers|objects`` replaces the
 rows by the scaling series of the benchmark docs (worlds per process, collector processes, 3 vs 27 objects).
@@ -19,6 +21,7 @@ The quickstart's settings unless overrides say otherwise. The last line is
 
     python bench/train_speed.py --policy assets/policies/quickstart_seed0.pt [--blocks 3] [--batches 8]
         [--baseline-src ../old/src] [--collector ray] [--scaling worlds] [hydra overrides ...]
+        [--variant LABEL OVERRIDE ...]...
 """
 
 from __future__ import annotations
@@ -202,6 +205,8 @@ def main() -> None:
     parser.add_argument("--baseline-src", type=Path, help="another checkout's src/ for a baseline train row")
     parser.add_argument("--collector", choices=["ray"], help="also a row of the loop with this collector")
     parser.add_argument("--scaling", choices=sorted(SCALING), help="run a scaling series instead")
+    parser.add_argument("--variant", nargs="+", action="append", default=[], metavar=("LABEL", "OVERRIDE"),
+                        help="also a train row with these overrides (repeatable)")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("overrides", nargs="*", help="Hydra overrides of the training config")
     args = parser.parse_args()
@@ -216,6 +221,10 @@ def main() -> None:
         rows.append(("baseline", args.baseline_src.resolve(), args.overrides))
     if args.collector:
         rows.append((args.collector, src, [f"collector={args.collector}", *args.overrides]))
+    for label, *extra in args.variant:
+        if not extra:
+            raise SystemExit(f"--variant {label}: give at least one override after the label")
+        rows.append((label, src, [*args.overrides, *extra]))
     if args.scaling:
         rows = [(label, src, [*args.overrides, *extra]) for label, extra in SCALING[args.scaling]]
     results: dict[str, list[dict]] = {label: [] for label, _, _ in rows}
@@ -255,6 +264,9 @@ def main() -> None:
     if "ray" in results:
         ratio = np.median([a["train"] / b["train"] for a, b in zip(results["ray"], results["train"])])
         print(f"ray/train={ratio:.2f} (median of per-block ratios: collector=ray against the collector processes)")
+    for label, *_ in args.variant:
+        ratio = np.median([a["train"] / b["train"] for a, b in zip(results[label], results["train"])])
+        print(f"{label}/train={ratio:.2f} (median of per-block ratios)")
     first = next(iter(results.values()))
     # Per block (the rows of a block ran minutes apart at most): the machine's speed drifts between blocks.
     per_block = np.median([v["train"] / rate for v, rate in zip(first, physics)])

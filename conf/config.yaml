@@ -14,6 +14,8 @@ defaults:
   - shaping: none
   - agent: ppo
   - collector: cpu
+  # After the physics and the agent: shortcuts that change results for cheaper frames (speed=fast).
+  - speed: plain
   - logger: csv
   - priors: bundled
   - eval: paper

@@ -29,4 +29,7 @@ ppo:
   critic_coeff: 0.5
   max_grad_norm: 0.5
   normalize_advantage: true
+  # true: GAE is recomputed with the current critic at every epoch (TorchRL's reference PPO); false: once per
+  # batch, before the first epoch (CleanRL's).
+  advantage_per_epoch: true
   reward_scale: 1.0

@@ -157,6 +157,14 @@ class ShapingConfig:
 
 
 @dataclasses.dataclass
+class SpeedConfig:
+    """Which result-changing shortcuts the run takes (``conf/speed/``; the values it sets are in ``env.physics``
+    and ``agent.ppo``)."""
+
+    name: str = MISSING
+
+
+@dataclasses.dataclass
 class MethodConfig:
     name: str = MISSING
     # The reward option the method is defined with; a run under another reward is a variant of the method.
@@ -204,6 +212,8 @@ class PPOConfig:
     critic_coeff: float = MISSING
     max_grad_norm: float = MISSING
     normalize_advantage: bool = True
+    # true: GAE recomputed with the current critic at every epoch (TorchRL's reference); false: once per batch.
+    advantage_per_epoch: bool = True
     # Rewards are multiplied by this before GAE: keeps value targets O(1-10) for the critic.
     reward_scale: float = 1.0
 
@@ -298,6 +308,7 @@ class Config:
     method: MethodConfig = field(default_factory=MethodConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
+    speed: SpeedConfig = field(default_factory=SpeedConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     priors: PriorsConfig = field(default_factory=PriorsConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)

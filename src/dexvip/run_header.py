@@ -1,6 +1,7 @@
 """What a training run is, in a few lines printed at its start and kept in its ``summary.json``: the method, every
-reward term with its weight and gate, the shaping, objects, action mode, observations, noise, critic, frame budget,
-what its experiment preset sets and what the command line changes over it.
+reward term with its weight and gate, the shaping, objects, action mode, observations, noise, critic, the
+speed shortcuts (solver and PPO settings that change results), frame budget, what its experiment preset sets
+and what the command line changes over it.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def preset_settings(experiment: str) -> list[str]:
 
 def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[str] = ()) -> dict:
     """What this run is: method, reward terms with their weights and gates, shaping, objects, action mode,
-    observations, noise, critic, frame budget and the command line's overrides (printed at start, kept in
+    observations, noise, critic, speed shortcuts, frame budget and the command line's overrides (printed at start, kept in
     ``summary.json``)."""
     reward = cfg.reward
     return {
@@ -84,6 +85,10 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
+        "speed": cfg.speed.name,
+        "noslip_iterations": cfg.env.physics.noslip_iterations,
+        "ppo_epochs": cfg.agent.ppo.epochs,
+        "advantage_per_epoch": bool(cfg.agent.ppo.advantage_per_epoch),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
         "overrides": list(overrides),
@@ -107,6 +112,8 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
     log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
              ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
+    log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s", run["speed"], run["noslip_iterations"],
+             run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch")
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")

@@ -119,6 +119,36 @@ def test_advantage_recomputed_every_epoch(monkeypatch):
     assert len(calls) == 3
 
 
+def test_advantage_once_per_batch(monkeypatch):
+    """advantage_per_epoch=False: GAE runs once, before the first epoch, and every epoch trains on those values."""
+    actor, _, loss, advantage = make_agent()
+    batch = synthetic_rollout(actor, "state")
+    with torch.no_grad():
+        loss.value_estimator(before := batch.clone())
+    calls = []
+    forward = advantage.forward
+    monkeypatch.setattr(advantage, "forward", lambda td, *a, **k: calls.append(1) or forward(td, *a, **k))
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    ppo_update(loss, optimizer, batch, epochs=3, minibatch_size=16, max_grad_norm=0.5, advantage_per_epoch=False)
+    assert len(calls) == 1
+    for key in ("advantage", "value_target"):
+        assert torch.equal(batch[key], before[key]), key
+
+
+def test_one_epoch_is_the_same_update_either_way():
+    """With one epoch the two advantage schedules are the same computation: the same parameters, bit for bit."""
+    params = []
+    for per_epoch in (True, False):
+        actor, _, loss, _ = make_agent(seed=5)
+        batch = synthetic_rollout(actor, "state")
+        optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+        torch.manual_seed(11)
+        ppo_update(loss, optimizer, batch, epochs=1, minibatch_size=8, max_grad_norm=0.5,
+                   advantage_per_epoch=per_epoch)
+        params.append([p.detach().clone() for p in loss.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*params))
+
+
 def test_update_deterministic_under_seed():
     def run():
         actor, _, loss, _ = make_agent(seed=3)

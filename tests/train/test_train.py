@@ -114,6 +114,17 @@ def test_the_run_header_names_the_command_line_overrides(caplog):
     assert "command line (over the preset): experiment=quickstart noise=heavy noise.proprio_std=0" in caplog.text
 
 
+@pytest.mark.parametrize("speed, noslip, epochs, advantage", [("plain", 20, 4, "at every epoch"),
+                                                             ("fast", 0, 2, "once per batch")])
+def test_the_run_header_names_the_speed_shortcuts(caplog, speed, noslip, epochs, advantage):
+    cfg = compose_config("experiment=quickstart", f"speed={speed}")
+    assert (cfg.env.physics.noslip_iterations, cfg.agent.ppo.epochs) == (noslip, epochs)
+    assert cfg.agent.ppo.advantage_per_epoch is (speed == "plain")
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(cfg, "quickstart"))
+    assert f"speed={speed}: noslip_iterations={noslip}; PPO {epochs} epochs, advantage {advantage}" in caplog.text
+
+
 @pytest.mark.slow
 def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"

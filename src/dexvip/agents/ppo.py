@@ -1,8 +1,9 @@
 """PPO for DexVIP: the clipped loss with GAE, and one update over a collected batch.
 
 The update follows TorchRL's reference PPO: at every epoch GAE is recomputed over the whole batch with the
-current critic (values of the same data improve from one epoch to the next), then the batch is flattened,
-shuffled and split into minibatches; each minibatch takes one Adam step on
+current critic (values of the same data improve from one epoch to the next), or once per batch before the
+first epoch (CleanRL's PPO: the critic's passes over the batch cost once instead of at every epoch); then
+the batch is flattened, shuffled and split into minibatches; each minibatch takes one Adam step on
 ``loss_objective + loss_critic + loss_entropy`` after clipping the gradient norm.
 """
 
@@ -77,6 +78,7 @@ def ppo_update(
     minibatch_size: int,
     max_grad_norm: float,
     auxiliary: Callable[[], dict[str, torch.Tensor]] | None = None,
+    advantage_per_epoch: bool = True,
 ) -> dict[str, float]:
     """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over all minibatches.
 
@@ -84,9 +86,9 @@ def ppo_update(
     behaviour cloning, ``{"loss_bc": ...}``) that are added to the minimised total and averaged like the rest.
 
     ``batch`` is collector data with time as its last batch dimension (e.g. ``[envs, T]``), holding the
-    actor's ``action_log_prob`` and the ``"next"`` observations, rewards and done flags. GAE is recomputed
-    at each epoch with ``loss.value_estimator`` and writes ``advantage``, ``value_target`` and
-    ``state_value`` into ``batch``. Shuffling uses torch's global RNG.
+    actor's ``action_log_prob`` and the ``"next"`` observations, rewards and done flags. GAE is computed with
+    ``loss.value_estimator`` at each epoch (``advantage_per_epoch``) or once before the first, and writes
+    ``advantage``, ``value_target`` and ``state_value`` into ``batch``. Shuffling uses torch's global RNG.
 
     Returned keys: ``loss_objective``, ``loss_critic``, ``loss_entropy``, ``loss_total`` (their sum, what is
     minimised), ``entropy``, ``kl_approx``, ``clip_fraction``, ``explained_variance`` and ``grad_norm`` (the
@@ -100,12 +102,13 @@ def ppo_update(
     params = [p for group in optimizer.param_groups for p in group["params"]]
     sums: dict[str, float] = defaultdict(float)
     steps = 0
-    for _ in range(epochs):
-        with torch.no_grad():
-            loss.value_estimator(batch)
-        # Minibatches carry only what the loss reads: indexing a batch costs per key, and collected data has
-        # some fifty (rewards by term, flags, the next observations).
-        flat = batch.select(*_root_keys(loss.in_keys), *GAE_OUTPUTS, strict=False).reshape(-1)
+    for epoch in range(epochs):
+        if epoch == 0 or advantage_per_epoch:
+            with torch.no_grad():
+                loss.value_estimator(batch)
+            # Minibatches carry only what the loss reads: indexing a batch costs per key, and collected data
+            # has some fifty (rewards by term, flags, the next observations).
+            flat = batch.select(*_root_keys(loss.in_keys), *GAE_OUTPUTS, strict=False).reshape(-1)
         for index in torch.randperm(frames, device=flat.device).split(minibatch_size):
             out = loss(flat[index])
             total = sum(out[term] for term in LOSS_TERMS)
