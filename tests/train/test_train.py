@@ -115,7 +115,7 @@ def test_the_run_header_names_the_command_line_overrides(caplog):
 
 
 @pytest.mark.parametrize("speed, noslip, epochs, advantage", [("plain", 20, 4, "at every epoch"),
-                                                             ("fast", 0, 2, "once per batch")])
+                                                             ("fast", 0, 4, "once per batch")])
 def test_the_run_header_names_the_speed_shortcuts(caplog, speed, noslip, epochs, advantage):
     cfg = compose_config("experiment=quickstart", f"speed={speed}")
     assert (cfg.env.physics.noslip_iterations, cfg.agent.ppo.epochs) == (noslip, epochs)
