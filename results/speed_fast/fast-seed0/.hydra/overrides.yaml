@@ -1,0 +1,4 @@
+- speed=fast
+- seed=0
+- resume=auto
+- eval.after_training_episodes_per_object=20
