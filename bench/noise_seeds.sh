@@ -7,7 +7,8 @@
 # Evaluated runs are archived in results/noise_heavy/quickstart_runs/ (bench/sweep_archive.sh), then
 #   python bench/learning_windows.py 'none/seed 0=results/noise_heavy/quickstart_runs/noise_none-seed0' ...
 # puts them side by side per 100k-frame window. Arguments are added to every job's overrides; SEEDS, NOISES,
-# SWEEP_DIR and ARCHIVE replace the defaults below (NOISES="none heavy" runs the target's pair first). The exit status says whether any job failed.
+# SWEEP_DIR and ARCHIVE replace the defaults below (NOISES="none heavy" runs the target's pair first). The
+# exit status says whether any job failed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 seeds=${SEEDS:-"0 1 2 3"}

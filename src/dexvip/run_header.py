@@ -65,8 +65,8 @@ def preset_settings(experiment: str) -> list[str]:
 
 def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[str] = ()) -> dict:
     """What this run is: method, reward terms with their weights and gates, shaping, objects, action mode,
-    observations, noise, critic, speed shortcuts, frame budget and the command line's overrides (printed at start, kept in
-    ``summary.json``)."""
+    observations, noise, critic, speed shortcuts, frame budget and the command line's overrides (printed at
+    start, kept in ``summary.json``)."""
     reward = cfg.reward
     return {
         "method": cfg.method.name,
