@@ -161,7 +161,9 @@ class SpeedConfig:
     """Which result-changing shortcuts the run takes (``conf/speed/``; the values it sets are in ``env.physics``
     and ``agent.ppo``)."""
 
-    name: str = MISSING
+    # A label only, the values being in env.physics and agent.ppo: checkpoints from before this group trained
+    # with plain's values, and still load.
+    name: str = "plain"
 
 
 @dataclasses.dataclass
