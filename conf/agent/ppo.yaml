@@ -16,7 +16,9 @@ model:
   bounded_mean: false
   # observed: the critic shares the actor's encoder and observations (the paper). true_state: a critic of
   # its own (same architecture) over the noise-free values of the noised observations (an asymmetric
-  # actor-critic; the actor, and so the evaluated policy, still sees the noise).
+  # actor-critic; the actor, and so the evaluated policy, still sees the noise). true_state_shared_encoder:
+  # the paper's shared encoder (same parameters), run a second time over those noise-free values for the
+  # value; without noise it is the paper's critic, bit for bit.
   critic_inputs: observed
 ppo:
   gamma: 0.99

@@ -44,6 +44,7 @@ class CriticInputs(enum.Enum):
 
     observed = "observed"
     true_state = "true_state"
+    true_state_shared_encoder = "true_state_shared_encoder"
 
 
 class ActionMode(enum.Enum):
@@ -198,7 +199,8 @@ class ModelConfig:
     # The paper's mean is unbounded; a tanh keeps it inside the [-1, 1] action box.
     bounded_mean: bool = False
     # observed: the paper's critic, the actor's encoder over the same (noisy) observations; true_state: a
-    # critic of its own over the noise-free values of the noised observations.
+    # critic of its own over the noise-free values of the noised observations; true_state_shared_encoder:
+    # the actor's encoder (same parameters) over those noise-free values.
     critic_inputs: CriticInputs = CriticInputs.observed
 
 

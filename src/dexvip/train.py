@@ -47,7 +47,7 @@ from dexvip.checkpoint import (
 )
 from dexvip.cli import run_hydra
 from dexvip.cluster import requeue_signal, start_resource_tracker_deaf_to_requeue, under_scheduler
-from dexvip.config import CollectorBackend, register_configs
+from dexvip.config import CollectorBackend, CriticInputs, register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
 from dexvip.envs.noise import true_state_key
@@ -155,10 +155,15 @@ class Trainer:
         )
         true_keys = true_state_keys(cfg)
         critic_reads = {key: true_state_key(key) for key in true_keys} or None
-        self.actor, self.critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads)
+        critic_inputs = choice_name(cfg.agent.model.critic_inputs)
+        shared = critic_inputs == CriticInputs.true_state_shared_encoder.value
+        self.actor, self.critic = make_actor_critic(
+            cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads, critic_shares_encoder=shared
+        )
         if critic_reads:
-            log.info("critic: its own encoder over the noise-free %s (agent.model.critic_inputs=true_state; "
-                     "the paper's shared critic: agent.model.critic_inputs=observed)", ", ".join(true_keys))
+            log.info("critic: %s over the noise-free %s (agent.model.critic_inputs=%s; the paper's critic: "
+                     "agent.model.critic_inputs=observed)", "the actor's encoder" if shared else "its own encoder",
+                     ", ".join(true_keys), critic_inputs)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
         # The learner (actor, critic and the loss's copies of their parameters) on ``device``.
         self.device = torch.device(cfg.device)

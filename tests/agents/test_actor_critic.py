@@ -14,6 +14,7 @@ from dexvip.agents.models import (
     MotorEncoder,
     VisualEncoder,
     collection_policy,
+    encoder_rereads,
     make_actor_critic,
 )
 
@@ -219,3 +220,26 @@ def test_true_state_critic_has_its_own_encoder_reading_the_mapped_keys(obs):
     torch.testing.assert_close(critic(moved)["state_value"], value, rtol=0, atol=0)
     moved["true_joint_pos"] = moved["true_joint_pos"] + 1.0
     assert not torch.allclose(critic(moved)["state_value"], value)
+
+
+@pytest.mark.parametrize("obs", ["state", "visual"])
+def test_true_state_critic_can_run_the_actors_encoder_over_the_mapped_keys(obs):
+    torch.manual_seed(0)
+    read_as = {"joint_pos": "true_joint_pos", "rgb": "true_rgb"}
+    actor, critic = make_actor_critic(paper_model_cfg(), obs, critic_reads=read_as, critic_shares_encoder=True)
+    actor_params = set(map(id, actor.parameters()))
+    # The encoder's parameters are the actor's; only the value head is the critic's own.
+    assert len(set(map(id, critic.parameters())) - actor_params) == 2
+    assert encoder_rereads(actor, critic) == {key: read_as[key] for key in read_as if key in actor.in_keys}
+    assert "true_joint_pos" in critic.in_keys and "joint_pos" not in critic.in_keys
+    data = random_obs((3,), obs)
+    for key, copy in read_as.items():
+        if key in data.keys():
+            data[copy] = data[key].clone()
+    _, paper_critic = make_actor_critic(paper_model_cfg(), obs)
+    paper_critic.load_state_dict(critic.state_dict())
+    # Where the copies equal the observations, the value is the paper critic's with the same parameters.
+    assert torch.equal(critic(data.clone())["state_value"], paper_critic(data.clone())["state_value"])
+    moved = data.clone()
+    moved["true_joint_pos"] = moved["true_joint_pos"] + 1.0
+    assert not torch.allclose(critic(moved)["state_value"], paper_critic(data.clone())["state_value"])

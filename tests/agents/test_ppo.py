@@ -249,3 +249,63 @@ def test_true_state_critic_trains_both_networks_from_their_own_inputs():
     moved = {name for name, p in loss.named_parameters() if not torch.equal(p, before[name])}
     assert any(n.startswith("actor_network_params") for n in moved)
     assert any(n.startswith("critic_network_params") for n in moved)
+
+
+def _true_state_agents(seed=0):
+    """The paper's shared critic and the shared encoder over true copies, with the same initial parameters."""
+    agents = []
+    for reads in (None, {"joint_pos": "true_joint_pos", "hand_aff_dist": "true_hand_aff_dist"}):
+        torch.manual_seed(seed)
+        actor, critic = make_actor_critic(paper_model_cfg(), "state", critic_reads=reads, critic_shares_encoder=True)
+        agents.append((actor, critic, *make_ppo_loss(actor, critic, paper_ppo_cfg())))
+    return agents
+
+
+def _with_true_copies(batch, shift=0.0):
+    batch = batch.clone()
+    for key in ("joint_pos", "hand_aff_dist"):
+        for prefix in ((), ("next",)):
+            batch[(*prefix, f"true_{key}")] = batch[(*prefix, key)] + shift
+    return batch
+
+
+def _updated(agent, batch, seed=1):
+    actor, critic, loss, _ = agent
+    optimizer = torch.optim.Adam(loss.parameters(), lr=PAPER_LR)
+    torch.manual_seed(seed)
+    stats = ppo_update(loss, optimizer, batch, epochs=2, minibatch_size=8, max_grad_norm=0.5)
+    return stats, [p.detach().clone() for p in actor.parameters()] + [p.detach().clone() for p in critic.module[-1].parameters()]
+
+
+def test_shared_encoder_over_true_copies_is_the_paper_update_when_the_copies_are_the_observations():
+    paper, rereading = _true_state_agents()
+    assert len(list(rereading[2].parameters())) == len(list(paper[2].parameters()))
+    batch = synthetic_rollout(paper[0], "state")
+    paper_stats, paper_params = _updated(paper, batch.clone())
+    stats, params = _updated(rereading, _with_true_copies(batch))
+    assert stats == paper_stats
+    assert all(torch.equal(a, b) for a, b in zip(params, paper_params))
+
+
+def test_shared_encoder_over_true_copies_learns_the_value_from_the_copies():
+    paper, rereading = _true_state_agents()
+    batch = synthetic_rollout(paper[0], "state")
+    noisy = _with_true_copies(batch, shift=0.5)
+    rereading[3](noisy)  # GAE with the critic over the copies
+    flat = noisy.reshape(-1)[:8]
+    actor, critic, loss, _ = rereading
+    out = loss.critic_network(loss.actor_network(flat.clone()))
+    expected = critic(flat.clone())["state_value"]  # the encoder's own pass over the true copies
+    assert torch.equal(out["state_value"], expected)
+    with torch.no_grad():
+        paper_value = paper[1](flat.clone())["state_value"]
+    assert not torch.allclose(expected, paper_value)
+    # The critic loss reaches the shared encoder through the copies: its gradient differs from the one the
+    # observations would give.
+    grads = []
+    for data in (noisy, _with_true_copies(batch)):
+        rereading[3](data)
+        loss.zero_grad()
+        loss(data.reshape(-1)[:8].clone())["loss_critic"].backward()
+        grads.append(next(iter(actor.parameters())).grad.clone())
+    assert grads[0].abs().sum() > 0 and not torch.allclose(grads[0], grads[1])

@@ -35,7 +35,14 @@ from collections.abc import Mapping
 from typing import Any
 
 import torch
-from tensordict.nn import AddStateIndependentNormalScale, InteractionType, TensorDictModule, TensorDictSequential
+from tensordict import TensorDictBase
+from tensordict.nn import (
+    AddStateIndependentNormalScale,
+    InteractionType,
+    TensorDictModule,
+    TensorDictModuleBase,
+    TensorDictSequential,
+)
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import IndependentNormal, ProbabilisticActor, ValueOperator
@@ -199,15 +206,23 @@ def make_head(in_features: int, hidden: list[int], out_features: int, gain: floa
 
 
 def make_actor_critic(
-    model_cfg: Any, obs: str, action_dim: int = 30, image_size: int = 64, critic_reads: Mapping[str, str] | None = None
+    model_cfg: Any,
+    obs: str,
+    action_dim: int = 30,
+    image_size: int = 64,
+    critic_reads: Mapping[str, str] | None = None,
+    critic_shares_encoder: bool = False,
 ) -> tuple[ProbabilisticActor, TensorDictSequential]:
     """The actor and the critic, sharing one encoder (same module, same parameters), as in the paper.
 
-    With ``critic_reads`` (input -> data key, e.g. ``joint_pos`` -> ``true_joint_pos``), the critic has an
-    encoder of its own (same architecture, own parameters) reading its inputs from those keys: an asymmetric
-    actor-critic, whose critic sees the noise-free state the simulator knows while the actor sees the noisy
-    observations (``agent.model.critic_inputs=true_state``). The value only guides training; the policy
-    that is evaluated or deployed reads the actor's observations alone.
+    With ``critic_reads`` (input -> data key, e.g. ``joint_pos`` -> ``true_joint_pos``), the critic reads its
+    inputs from those keys: an asymmetric actor-critic, whose critic sees the noise-free state the simulator
+    knows while the actor sees the noisy observations. Its encoder is one of its own (same architecture, own
+    parameters; ``agent.model.critic_inputs=true_state``) or, with ``critic_shares_encoder``, the actor's
+    modules themselves run over the mapped keys (``true_state_shared_encoder``): the paper's shared
+    encoder, learning from both losses, and where the true copies equal the observations the paper's critic
+    exactly. The value only guides training; the policy that is evaluated or deployed reads the actor's
+    observations alone.
 
     ``model_cfg`` fields: those of :func:`make_encoder`, plus ``head_hidden`` (hidden layer sizes of each
     head, may be empty), ``learned_std`` (bool), ``init_std`` (> 0, the policy's standard deviation, fixed
@@ -241,14 +256,41 @@ def make_actor_critic(
     )
     actor = _gaussian_actor(TensorDictSequential(encoder, actor_head, selected_out_keys=["loc", "scale"]), action_dim)
     value_head = ValueOperator(make_head(embedding_dim, head_hidden, 1, CRITIC_HEAD_GAIN), in_keys=["embedding"])
-    critic_encoder = encoder if critic_reads is None else make_encoder(model_cfg, obs, image_size, critic_reads)[0]
+    if critic_reads is None:
+        critic_encoder = encoder
+    elif critic_shares_encoder:
+        critic_encoder = _reading_from(encoder, critic_reads)
+    else:
+        critic_encoder = make_encoder(model_cfg, obs, image_size, critic_reads)[0]
     critic = TensorDictSequential(critic_encoder, value_head, selected_out_keys=["state_value"])
     return actor, critic
 
 
+def _reading_from(encoder: TensorDictSequential, read_as: Mapping[str, str]) -> TensorDictSequential:
+    """``encoder``'s own modules (same parameters) reading each input from ``read_as``'s key for it."""
+    return TensorDictSequential(*(
+        TensorDictModule(step.module, in_keys=[read_as.get(key, key) for key in step.in_keys], out_keys=step.out_keys)
+        for step in encoder.module
+    ))
+
+
 def shares_encoder(actor: ProbabilisticActor, critic: TensorDictSequential) -> bool:
-    """Whether ``make_actor_critic``'s critic runs the actor's encoder (the paper's shared encoder)."""
+    """Whether ``make_actor_critic``'s critic runs the actor's encoder over the actor's inputs (the paper)."""
     return critic.module[0] is actor.module[0].module[0]
+
+
+def encoder_rereads(actor: ProbabilisticActor, critic: TensorDictSequential) -> dict[str, str]:
+    """The actor's input -> the critic's key for it, where ``make_actor_critic``'s critic runs the actor's
+    encoder modules over other keys (``critic_shares_encoder``); empty otherwise."""
+    actor_steps, critic_steps = actor.module[0].module[0].module, critic.module[0].module
+    if len(actor_steps) != len(critic_steps) or any(a.module is not c.module for a, c in zip(actor_steps, critic_steps)):
+        return {}
+    return {
+        mine: theirs
+        for a, c in zip(actor_steps, critic_steps)
+        for mine, theirs in zip(a.in_keys, c.in_keys)
+        if mine != theirs
+    }
 
 
 def _gaussian_actor(module: TensorDictSequential, action_dim: int) -> ProbabilisticActor:
@@ -272,12 +314,38 @@ def single_pass_networks(
     network (the shared-parameter note of TorchRL's ``ClipPPOLoss``). Same modules and parameters; the
     values are the same and the gradients equal up to float summation order (tested).
 
+    A critic that runs the shared encoder over true-state copies (``encoder_rereads``) becomes
+    ``ValueOverTrueState``: the single pass where a minibatch's copies equal the actor's inputs, a second
+    pass of the encoder over the copies where they do not.
+
     The data handed to the loss must not hold an ``"embedding"`` (``make_actor_critic``'s actor does not
     write it).
     """
     encoder, actor_head = actor.module[0].module
     value_head = critic.module[-1]
+    rereads = encoder_rereads(actor, critic)
+    if rereads:
+        value_head = ValueOverTrueState(critic.module[0], value_head, rereads)
     return _gaussian_actor(TensorDictSequential(encoder, actor_head), actor.spec["action"].shape[-1]), value_head
+
+
+class ValueOverTrueState(TensorDictModuleBase):
+    """The loss's critic of a shared encoder over true-state copies: the value head on the actor's
+    ``"embedding"`` when every copy equals the input the actor read (no noise: the paper's single pass, bit
+    for bit), else on ``true_encoder``'s pass over the copies (the encoder's parameters then learn from the
+    critic loss through the true state). ``pairs``: actor input -> its copy's key."""
+
+    def __init__(self, true_encoder: TensorDictSequential, value_head: TensorDictModule, pairs: Mapping[str, str]):
+        super().__init__()
+        self.true_encoder, self.value_head, self.pairs = true_encoder, value_head, dict(pairs)
+        self.in_keys = ["embedding", *true_encoder.in_keys, *self.pairs]
+        self.out_keys = list(value_head.out_keys)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if all(torch.equal(tensordict[mine], tensordict[theirs]) for mine, theirs in self.pairs.items()):
+            return self.value_head(tensordict)
+        values = self.value_head(self.true_encoder(tensordict.select(*self.true_encoder.in_keys)))
+        return tensordict.update(values.select(*self.out_keys))
 
 
 class _SampledGaussian(nn.Module):

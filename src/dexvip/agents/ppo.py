@@ -20,7 +20,7 @@ from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from dexvip.agents.models import shares_encoder, single_pass_networks
+from dexvip.agents.models import encoder_rereads, shares_encoder, single_pass_networks
 from dexvip.errors import UserError
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
@@ -41,9 +41,11 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
     ``ppo_cfg`` fields: ``gamma`` (0.99), ``lmbda`` (0.95), ``clip_epsilon`` (0.2), ``entropy_coeff`` (1e-3),
     ``critic_coeff`` (0.5) and ``normalize_advantage`` (bool: standardise the advantage per minibatch).
     The critic loss is the squared error to the GAE value target, times ``critic_coeff``. With a shared
-    encoder the loss runs it once per minibatch (``single_pass_networks``); GAE runs the whole critic.
+    encoder the loss runs it once per minibatch (``single_pass_networks``; a second time over true-state
+    copies that differ from the actor's inputs); GAE runs the whole critic.
     """
-    loss_actor, loss_critic = single_pass_networks(actor, critic) if shares_encoder(actor, critic) else (actor, critic)
+    shared = shares_encoder(actor, critic) or encoder_rereads(actor, critic)
+    loss_actor, loss_critic = single_pass_networks(actor, critic) if shared else (actor, critic)
     loss = ClipPPOLoss(
         loss_actor,
         loss_critic,
