@@ -18,9 +18,7 @@ model:
   # its own (same architecture) over the noise-free values of the noised observations (an asymmetric
   # actor-critic; the actor, and so the evaluated policy, still sees the noise). true_state_shared_encoder:
   # the paper's shared encoder (same parameters), run a second time over those noise-free values for the
-  # value; without noise it is the paper's critic, bit for bit. true_state_shared_features: the same, but
-  # where the noise-free values differ from the observations the critic loss trains the value head alone,
-  # so the shared encoder learns from the critic only through the inputs the actor reads.
+  # value; without noise it is the paper's critic, bit for bit.
   critic_inputs: observed
 ppo:
   gamma: 0.99

@@ -45,7 +45,6 @@ class CriticInputs(enum.Enum):
     observed = "observed"
     true_state = "true_state"
     true_state_shared_encoder = "true_state_shared_encoder"
-    true_state_shared_features = "true_state_shared_features"
 
 
 class ActionMode(enum.Enum):
@@ -201,8 +200,7 @@ class ModelConfig:
     bounded_mean: bool = False
     # observed: the paper's critic, the actor's encoder over the same (noisy) observations; true_state: a
     # critic of its own over the noise-free values of the noised observations; true_state_shared_encoder:
-    # the actor's encoder (same parameters) over those noise-free values; true_state_shared_features: the
-    # same, but the critic loss over those values trains the value head alone, not the encoder.
+    # the actor's encoder (same parameters) over those noise-free values.
     critic_inputs: CriticInputs = CriticInputs.observed
 
 

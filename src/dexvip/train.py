@@ -156,18 +156,14 @@ class Trainer:
         true_keys = true_state_keys(cfg)
         critic_reads = {key: true_state_key(key) for key in true_keys} or None
         critic_inputs = choice_name(cfg.agent.model.critic_inputs)
-        features_only = critic_inputs == CriticInputs.true_state_shared_features.value
-        shared = features_only or critic_inputs == CriticInputs.true_state_shared_encoder.value
+        shared = critic_inputs == CriticInputs.true_state_shared_encoder.value
         self.actor, self.critic = make_actor_critic(
-            cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads, critic_shares_encoder=shared,
-            critic_trains_encoder=not features_only,
+            cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads, critic_shares_encoder=shared
         )
         if critic_reads:
-            encoder = "its own encoder"
-            if shared:
-                encoder = "the actor's encoder" + (" (its value loss training the value head alone)" if features_only else "")
             log.info("critic: %s over the noise-free %s (agent.model.critic_inputs=%s; the paper's critic: "
-                     "agent.model.critic_inputs=observed)", encoder, ", ".join(true_keys), critic_inputs)
+                     "agent.model.critic_inputs=observed)", "the actor's encoder" if shared else "its own encoder",
+                     ", ".join(true_keys), critic_inputs)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
         # The learner (actor, critic and the loss's copies of their parameters) on ``device``.
         self.device = torch.device(cfg.device)

@@ -251,13 +251,12 @@ def test_true_state_critic_trains_both_networks_from_their_own_inputs():
     assert any(n.startswith("critic_network_params") for n in moved)
 
 
-def _true_state_agents(seed=0, critic_trains_encoder=True):
+def _true_state_agents(seed=0):
     """The paper's shared critic and the shared encoder over true copies, with the same initial parameters."""
     agents = []
     for reads in (None, {"joint_pos": "true_joint_pos", "hand_aff_dist": "true_hand_aff_dist"}):
         torch.manual_seed(seed)
-        actor, critic = make_actor_critic(paper_model_cfg(), "state", critic_reads=reads, critic_shares_encoder=True,
-                                          critic_trains_encoder=critic_trains_encoder)
+        actor, critic = make_actor_critic(paper_model_cfg(), "state", critic_reads=reads, critic_shares_encoder=True)
         agents.append((actor, critic, *make_ppo_loss(actor, critic, paper_ppo_cfg())))
     return agents
 
@@ -278,9 +277,8 @@ def _updated(agent, batch, seed=1):
     return stats, [p.detach().clone() for p in actor.parameters()] + [p.detach().clone() for p in critic.module[-1].parameters()]
 
 
-@pytest.mark.parametrize("critic_trains_encoder", [True, False], ids=["shared_encoder", "shared_features"])
-def test_shared_encoder_over_true_copies_is_the_paper_update_when_the_copies_are_the_observations(critic_trains_encoder):
-    paper, rereading = _true_state_agents(critic_trains_encoder=critic_trains_encoder)
+def test_shared_encoder_over_true_copies_is_the_paper_update_when_the_copies_are_the_observations():
+    paper, rereading = _true_state_agents()
     assert len(list(rereading[2].parameters())) == len(list(paper[2].parameters()))
     batch = synthetic_rollout(paper[0], "state")
     paper_stats, paper_params = _updated(paper, batch.clone())
@@ -311,31 +309,3 @@ def test_shared_encoder_over_true_copies_learns_the_value_from_the_copies():
         loss(data.reshape(-1)[:8].clone())["loss_critic"].backward()
         grads.append(next(iter(actor.parameters())).grad.clone())
     assert grads[0].abs().sum() > 0 and not torch.allclose(grads[0], grads[1])
-
-
-def _critic_loss_gradients(agent, data):
-    actor, critic, loss, advantage = agent
-    advantage(data)
-    loss.zero_grad()
-    loss(data.reshape(-1)[:8].clone())["loss_critic"].backward()
-    return [p.grad for p in actor.parameters()], [p.grad.clone() for p in critic.module[-1].parameters()]
-
-
-def test_shared_features_over_true_copies_train_the_value_head_alone():
-    # The same values as the shared encoder's over the copies, but the critic loss over them leaves the
-    # encoder (and the actor) without gradient, and trains the value head as the shared encoder's does.
-    _, trains = _true_state_agents(critic_trains_encoder=True)
-    paper, features = _true_state_agents(critic_trains_encoder=False)
-    batch = synthetic_rollout(paper[0], "state")
-    noisy = _with_true_copies(batch, shift=0.5)
-    flat = noisy.reshape(-1)[:8]
-    with torch.no_grad():
-        assert torch.equal(features[1](flat.clone())["state_value"], trains[1](flat.clone())["state_value"])
-    actor_grads, head_grads = _critic_loss_gradients(features, noisy.clone())
-    assert all(g is None or not g.any() for g in actor_grads)
-    trains_actor_grads, trains_head_grads = _critic_loss_gradients(trains, noisy.clone())
-    assert any(g is not None and g.any() for g in trains_actor_grads)
-    assert all(torch.equal(a, b) for a, b in zip(head_grads, trains_head_grads))
-    # Where the copies are the observations the encoder learns from the critic, as in the paper.
-    actor_grads, _ = _critic_loss_gradients(features, _with_true_copies(batch))
-    assert any(g is not None and g.any() for g in actor_grads)

@@ -212,7 +212,6 @@ def make_actor_critic(
     image_size: int = 64,
     critic_reads: Mapping[str, str] | None = None,
     critic_shares_encoder: bool = False,
-    critic_trains_encoder: bool = True,
 ) -> tuple[ProbabilisticActor, TensorDictSequential]:
     """The actor and the critic, sharing one encoder (same module, same parameters), as in the paper.
 
@@ -222,9 +221,7 @@ def make_actor_critic(
     parameters; ``agent.model.critic_inputs=true_state``) or, with ``critic_shares_encoder``, the actor's
     modules themselves run over the mapped keys (``true_state_shared_encoder``): the paper's shared
     encoder, learning from both losses, and where the true copies equal the observations the paper's critic
-    exactly. Without ``critic_trains_encoder`` (``true_state_shared_features``) the critic's pass of the
-    shared encoder over the copies carries no gradient: the critic loss over the true state trains the value
-    head alone, and the encoder learns from the critic only through the actor's own inputs. The value only guides training; the policy that is evaluated or deployed reads the actor's
+    exactly. The value only guides training; the policy that is evaluated or deployed reads the actor's
     observations alone.
 
     ``model_cfg`` fields: those of :func:`make_encoder`, plus ``head_hidden`` (hidden layer sizes of each
@@ -262,31 +259,19 @@ def make_actor_critic(
     if critic_reads is None:
         critic_encoder = encoder
     elif critic_shares_encoder:
-        critic_encoder = _reading_from(encoder, critic_reads, with_gradient=critic_trains_encoder)
+        critic_encoder = _reading_from(encoder, critic_reads)
     else:
         critic_encoder = make_encoder(model_cfg, obs, image_size, critic_reads)[0]
     critic = TensorDictSequential(critic_encoder, value_head, selected_out_keys=["state_value"])
     return actor, critic
 
 
-def _reading_from(
-    encoder: TensorDictSequential, read_as: Mapping[str, str], with_gradient: bool = True
-) -> TensorDictSequential:
-    """``encoder``'s own modules (same parameters) reading each input from ``read_as``'s key for it; without
-    ``with_gradient``, a pass that no loss back-propagates through."""
-    steps = (
+def _reading_from(encoder: TensorDictSequential, read_as: Mapping[str, str]) -> TensorDictSequential:
+    """``encoder``'s own modules (same parameters) reading each input from ``read_as``'s key for it."""
+    return TensorDictSequential(*(
         TensorDictModule(step.module, in_keys=[read_as.get(key, key) for key in step.in_keys], out_keys=step.out_keys)
         for step in encoder.module
-    )
-    return TensorDictSequential(*steps) if with_gradient else _PassWithoutGradient(*steps)
-
-
-class _PassWithoutGradient(TensorDictSequential):
-    """A ``TensorDictSequential`` whose outputs carry no gradient to its parameters."""
-
-    def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
-        with torch.no_grad():
-            return super().forward(tensordict, *args, **kwargs)
+    ))
 
 
 def shares_encoder(actor: ProbabilisticActor, critic: TensorDictSequential) -> bool:
@@ -348,8 +333,7 @@ class ValueOverTrueState(TensorDictModuleBase):
     """The loss's critic of a shared encoder over true-state copies: the value head on the actor's
     ``"embedding"`` when every copy equals the input the actor read (no noise: the paper's single pass, bit
     for bit), else on ``true_encoder``'s pass over the copies (the encoder's parameters then learn from the
-    critic loss through the true state, unless that pass carries no gradient: ``critic_trains_encoder``).
-    ``pairs``: actor input -> its copy's key."""
+    critic loss through the true state). ``pairs``: actor input -> its copy's key."""
 
     def __init__(self, true_encoder: TensorDictSequential, value_head: TensorDictModule, pairs: Mapping[str, str]):
         super().__init__()

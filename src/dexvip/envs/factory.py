@@ -96,7 +96,8 @@ def make_env(
 
 def true_state_keys(cfg) -> list[str]:
     """The observations the env also delivers noise-free (``true_<key>``): those noise may change, when the
-    critic reads the true state (any ``agent.model.critic_inputs`` but ``observed``); none otherwise."""
+    critic reads the true state (``agent.model.critic_inputs=true_state`` or ``true_state_shared_encoder``);
+    none otherwise."""
     if choice_name(cfg.agent.model.critic_inputs) == CriticInputs.observed.value:
         return []
     return [key for key in NOISED_KEYS if key != "rgb" or cfg.obs.name == "visual"]
