@@ -11,7 +11,8 @@ and noise; this compares any runs, e.g. settings of one method that its groups w
 
 ``--against none`` adds a table of ratios: each run labelled ``<setting>/<rest>`` against the run labelled
 ``none/<rest>`` (the same seed), in the first metric per window from ``--from`` frames on, in its mean over
-those windows, and in evaluation success (``<run_dir>/eval/results.json``) where both runs have one.
+those windows, and in evaluation success (``<run_dir>/eval/results.json``) where both runs have one; a
+setting with several seeds gets a row more, its seeds' mean per window against their reference runs' mean.
 """
 
 from __future__ import annotations
@@ -99,19 +100,37 @@ def against_table(runs: dict[str, list[dict]], dirs: dict[str, Path], reference:
     span = f"{first * window / 1e6:.1f}–{windows * window / 1e6:.1f}M"
     lines = [f"**{metric} against {reference}** (this run / the {reference} run of the same label after the `/`)", "",
              "| run | " + " | ".join(heads) + f" | mean {span} | evaluation success |", "|---" * (len(heads) + 3) + "|"]
-    for label, rows in runs.items():
+    pairs: dict[str, list[tuple[str, str]]] = {}
+    for label in runs:
         setting, sep, rest = label.partition("/")
-        base = f"{reference}/{rest}"
-        if not sep or setting == reference or base not in runs:
-            continue
-        mine = window_means(rows, metric, window, windows)[first:]
-        theirs = window_means(runs[base], metric, window, windows)[first:]
+        if sep and setting != reference and f"{reference}/{rest}" in runs:
+            pairs.setdefault(setting, []).append((label, f"{reference}/{rest}"))
+
+    def row(name: str, members: list[tuple[str, str]]) -> str:
+        # Several seeds: each window's mean over the seeds against the same seeds' reference runs (a seed
+        # without a record in that window leaves the cell empty).
+        mine = mean_over(runs, [label for label, _ in members], metric, window, windows)[first:]
+        theirs = mean_over(runs, [base for _, base in members], metric, window, windows)[first:]
         cells = [ratio(a, b) for a, b in zip(mine, theirs)]
         paired = [(a, b) for a, b in zip(mine, theirs) if a is not None and b is not None]
         mean = ratio(*map(float, np.mean(paired, axis=0))) if paired else ""
-        evaluation = ratio(evaluation_success(dirs[label]), evaluation_success(dirs[base]), digits=1)
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {mean} | {evaluation} |")
+        evaluations = [(evaluation_success(dirs[label]), evaluation_success(dirs[base])) for label, base in members]
+        evaluation = (ratio(*map(float, np.mean(evaluations, axis=0)), digits=1)
+                      if all(a is not None and b is not None for a, b in evaluations) else "")
+        return f"| {name} | " + " | ".join(cells) + f" | {mean} | {evaluation} |"
+
+    for setting, members in pairs.items():
+        lines += [row(label, [(label, base)]) for label, base in members]
+        if len(members) > 1:
+            lines.append(row(f"{setting}, mean of {len(members)} seeds", members))
     return lines + [""]
+
+
+def mean_over(runs: dict[str, list[dict]], labels: list[str], metric: str, window: int,
+              windows: int) -> list[float | None]:
+    """Per window, the mean of ``labels``' window means; ``None`` where any of them has no record."""
+    columns = [window_means(runs[label], metric, window, windows) for label in labels]
+    return [None if None in values else float(np.mean(values)) for values in zip(*columns)]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -9,6 +9,8 @@ Rows, measured in interleaved blocks (each row once per block, in rotating order
   physics   raw ``mujoco.mj_step(model, data, 5)`` on the same model, replaying the actuator targets of one
             batch of the same policy on the run's worlds (20 in the quickstart), split over 2 threads (one per
             core: MuJoCo releases the GIL); each replay is checked to end in the recorded final state
+  ceiling   what the first row's loop would reach if its collection cost only that raw physics (the update,
+            logging and checkpoints as measured): the most any speed-up of collection alone can give
 With ``--baseline-src DIR`` (another checkout's ``src``, e.g. of the previous commit) a ``baseline`` train row
 runs that code in the same blocks, for an A/B of the loop. Each ``--variant LABEL OVERRIDE...`` adds a train
 row of this code with those overrides over the others (e.g. ``--variant noslip0 env.physics.noslip_iterations=0``),
@@ -271,6 +273,11 @@ def main() -> None:
     # Per block (the rows of a block ran minutes apart at most): the machine's speed drifts between blocks.
     per_block = np.median([v["train"] / rate for v, rate in zip(first, physics)])
     print(f"train/physics={per_block:.2f} (median of per-block ratios)")
+    # The most a synchronous loop could reach on this physics: collection costing its raw physics alone (no
+    # policy, TorchRL, transforms or world Python), the update, logging and checkpoints as measured. Per frame,
+    # the loop's time outside collection is 1/train - 1/collect.
+    ceiling = np.median([1.0 / (1.0 / rate + 1.0 / v["train"] - 1.0 / v["collect"]) for v, rate in zip(first, physics)])
+    print(f"ceiling={ceiling:.0f} frames/s (median per block: collection at the raw physics' speed, the rest as measured)")
     print(
         f"train_frames_per_s={np.median([v['train'] for v in first]):.0f} "
         f"collect_frames_per_s={np.median([v['collect'] for v in first]):.0f} "

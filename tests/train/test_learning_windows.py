@@ -40,3 +40,22 @@ def test_against_divides_each_run_by_the_reference_run_of_its_seed(tmp_path):
     rows = [line for line in table if line.startswith("| heavy")]
     assert rows == ["| heavy/seed 0 | 0.400 / 0.500 = 0.8× | 0.500 / 0.400 = 1.25× | 0.450 / 0.450 = 1× "
                     "| 45.0 / 60.0 = 0.75× |"]
+
+
+def test_against_pools_the_seeds_of_a_setting(tmp_path):
+    runs = {
+        "none/seed 0": write_run(tmp_path / "a", [0.4, 0.6], evaluation=60.0),
+        "none/seed 1": write_run(tmp_path / "b", [0.2, 0.2], evaluation=40.0),
+        "heavy/seed 0": write_run(tmp_path / "c", [0.2, 0.6], evaluation=30.0),
+        "heavy/seed 1": write_run(tmp_path / "d", [0.2, 0.1], evaluation=50.0),
+    }
+    result = subprocess.run(
+        [sys.executable, "bench/learning_windows.py", *(f"{label}={path}" for label, path in runs.items()),
+         "--metrics", "success_rate", "--against", "none"],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    table = result.stdout[result.stdout.index("**success_rate against none**"):].splitlines()
+    rows = [line for line in table if line.startswith("| heavy")]
+    assert len(rows) == 3 and rows[2] == ("| heavy, mean of 2 seeds | 0.200 / 0.300 = 0.667× | 0.350 / 0.400 = 0.875× "
+                       "| 0.275 / 0.350 = 0.786× | 40.0 / 50.0 = 0.8× |")
