@@ -384,7 +384,7 @@ class Trainer:
                 losses = ppo_update(
                     self.loss, self.optimizer, batch.to(self.device), cfg.agent.ppo.epochs, minibatch_size,
                     cfg.agent.ppo.max_grad_norm, auxiliary=self.bc_term,
-                    advantage_per_epoch=cfg.agent.ppo.advantage_per_epoch,
+                    advantage_per_epoch=cfg.agent.ppo.advantage_per_epoch, max_kl=cfg.agent.ppo.max_kl,
                 )
                 if self.bc_term is not None:
                     losses["bc_nll"] = self.bc_term.pop_nll()

@@ -357,3 +357,47 @@ def test_critic_error_clip_bounds_each_errors_gradient():
     e = flat["value_target"] - critic(flat.clone())["state_value"]
     plain = gradients(0.5 * e.pow(2).mean())
     assert not all(torch.allclose(a, b, rtol=1e-3, atol=1e-6) for a, b in zip(clipped, plain))
+
+
+def test_max_kl_beyond_every_divergence_is_the_paper_update():
+    plain, bounded = make_agent(), make_agent()
+    batch = synthetic_rollout(plain[0], "state")
+    optimizers = [torch.optim.Adam(agent[2].parameters(), lr=PAPER_LR) for agent in (plain, bounded)]
+    torch.manual_seed(1)
+    plain_stats = ppo_update(plain[2], optimizers[0], batch.clone(), epochs=2, minibatch_size=8, max_grad_norm=0.5)
+    torch.manual_seed(1)
+    stats = ppo_update(bounded[2], optimizers[1], batch.clone(), epochs=2, minibatch_size=8, max_grad_norm=0.5,
+                       max_kl=1e6)
+    assert stats.pop("update_fraction") == 1.0
+    assert stats == plain_stats
+    assert all(torch.equal(a, b) for a, b in zip(plain[2].parameters(), bounded[2].parameters()))
+
+
+def test_max_kl_ends_the_update_before_the_step_that_would_exceed_it():
+    """A bound below every divergence after the first step: the update is its first minibatch's step alone, taken
+    by hand here with the same shuffle."""
+    bounded, by_hand = make_agent(), make_agent()
+    batch = synthetic_rollout(bounded[0], "state")
+    frames = batch.numel()
+    lr = 1e-3  # a step large enough that the second minibatch's divergence is far above the bound
+    torch.manual_seed(1)
+    stats = ppo_update(bounded[2], torch.optim.Adam(bounded[2].parameters(), lr=lr), batch.clone(), epochs=2,
+                       minibatch_size=8, max_grad_norm=0.5, max_kl=1e-9)
+    assert stats["update_fraction"] == 1 / (2 * frames // 8)
+
+    _, _, loss, advantage = by_hand
+    data = batch.clone()
+    with torch.no_grad():
+        advantage(data)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=lr)
+    torch.manual_seed(1)
+    first = torch.randperm(frames).split(8)[0]
+    out = loss(data.reshape(-1)[first])
+    optimizer.zero_grad()
+    sum(out[term] for term in LOSS_TERMS).backward()
+    torch.nn.utils.clip_grad_norm_(list(loss.parameters()), 0.5)
+    optimizer.step()
+    assert stats["loss_critic"] == pytest.approx(out["loss_critic"].item(), rel=1e-6)
+    assert all(torch.allclose(a, b, rtol=1e-6, atol=1e-8) for a, b in zip(bounded[2].parameters(), loss.parameters()))
+    untouched = make_agent()[2]
+    assert not all(torch.equal(a, b) for a, b in zip(untouched.parameters(), loss.parameters()))

@@ -122,8 +122,9 @@ def ppo_update(
     max_grad_norm: float,
     auxiliary: Callable[[], dict[str, torch.Tensor]] | None = None,
     advantage_per_epoch: bool = True,
+    max_kl: float | None = None,
 ) -> dict[str, float]:
-    """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over all minibatches.
+    """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over the minibatch steps.
 
     ``auxiliary``, if given, is called at every minibatch and returns extra weighted loss terms (e.g. DAPG's
     behaviour cloning, ``{"loss_bc": ...}``) that are added to the minimised total and averaged like the rest.
@@ -133,9 +134,15 @@ def ppo_update(
     ``loss.value_estimator`` at each epoch (``advantage_per_epoch``) or once before the first, and writes
     ``advantage``, ``value_target`` and ``state_value`` into ``batch``. Shuffling uses torch's global RNG.
 
+    ``max_kl`` (None: every planned step is taken, TorchRL's and the paper's PPO) ends the update at the first
+    minibatch after the first whose approximate KL divergence from the collecting policy exceeds it, without
+    that minibatch's step (Stable-Baselines3's ``target_kl`` rule, with the bound given directly): one update
+    then cannot move the policy far from the one that collected its data, however large a gradient it meets.
+
     Returned keys: ``loss_objective``, ``loss_critic``, ``loss_entropy``, ``loss_total`` (their sum, what is
     minimised), ``entropy``, ``kl_approx``, ``clip_fraction``, ``explained_variance``, ``grad_norm`` (the
-    norm before clipping) and, from an ``ErrorClippedPPOLoss``, ``critic_error_clip_fraction``.
+    norm before clipping), the means over the steps taken; from an ``ErrorClippedPPOLoss``,
+    ``critic_error_clip_fraction``; with ``max_kl``, ``update_fraction`` (the share of the planned steps taken).
     """
     frames = batch.numel()
     if minibatch_size < 1 or frames % minibatch_size:
@@ -145,7 +152,10 @@ def ppo_update(
     params = [p for group in optimizer.param_groups for p in group["params"]]
     sums: dict[str, float] = defaultdict(float)
     steps = 0
+    stopped = False
     for epoch in range(epochs):
+        if stopped:
+            break
         if epoch == 0 or advantage_per_epoch:
             with torch.no_grad():
                 loss.value_estimator(batch)
@@ -154,6 +164,9 @@ def ppo_update(
             flat = batch.select(*_root_keys(loss.in_keys), *GAE_OUTPUTS, strict=False).reshape(-1)
         for index in torch.randperm(frames, device=flat.device).split(minibatch_size):
             out = loss(flat[index])
+            if max_kl is not None and steps and out["kl_approx"].item() > max_kl:
+                stopped = True
+                break
             total = sum(out[term] for term in LOSS_TERMS)
             extra = auxiliary() if auxiliary is not None else {}
             for term, value in extra.items():
@@ -171,4 +184,7 @@ def ppo_update(
                     sums[key] += out[key].float().mean().item()
             sums["grad_norm"] += grad_norm.item()
             steps += 1
-    return {key: value / steps for key, value in sums.items()}
+    stats = {key: value / steps for key, value in sums.items()}
+    if max_kl is not None:
+        stats["update_fraction"] = steps / (epochs * (frames // minibatch_size))
+    return stats
