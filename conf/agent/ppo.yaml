@@ -35,9 +35,6 @@ ppo:
   # batch, before the first epoch (CleanRL's).
   advantage_per_epoch: true
   reward_scale: 1.0
-  # null (the paper's): the critic's plain squared error. A number (value units): each value error is clipped
-  # to +-it before squaring (a bounded, Huber-like gradient for returns far from their prediction).
-  critic_error_clip: null
   # null (the paper's): every planned minibatch step. A number: an update ends at the first minibatch (after the
   # first) whose approximate KL divergence from the collecting policy exceeds it, without that step.
   max_kl: null

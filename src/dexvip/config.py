@@ -220,9 +220,6 @@ class PPOConfig:
     advantage_per_epoch: bool = True
     # Rewards are multiplied by this before GAE: keeps value targets O(1-10) for the critic.
     reward_scale: float = 1.0
-    # None (the paper's): the critic's plain squared error; a bound (value units): each value error is clipped
-    # to it before squaring (dexvip.agents.ppo.ErrorClippedPPOLoss).
-    critic_error_clip: Optional[float] = None
     # None (the paper's): every planned minibatch step; a bound: an update ends at the first minibatch (after the
     # first) whose approximate KL from the collecting policy exceeds it (dexvip.agents.ppo.ppo_update).
     max_kl: Optional[float] = None

@@ -89,7 +89,6 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "noslip_iterations": cfg.env.physics.noslip_iterations,
         "ppo_epochs": cfg.agent.ppo.epochs,
         "advantage_per_epoch": bool(cfg.agent.ppo.advantage_per_epoch),
-        "critic_error_clip": cfg.agent.ppo.critic_error_clip,
         "max_kl": cfg.agent.ppo.max_kl,
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
@@ -114,9 +113,9 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
     log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
              ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
-    log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s; critic_error_clip=%s max_kl=%s",
-             run["speed"], run["noslip_iterations"], run["ppo_epochs"],
-             "at every epoch" if run["advantage_per_epoch"] else "once per batch", run["critic_error_clip"], run["max_kl"])
+    log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s; max_kl=%s", run["speed"],
+             run["noslip_iterations"], run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch",
+             run["max_kl"])
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")

@@ -161,7 +161,6 @@ RUN_LIMITS: dict[str, Limit] = {
     "agent.ppo.critic_coeff": at_least(0),
     "agent.ppo.max_grad_norm": above(0),
     "agent.ppo.reward_scale": above(0),
-    "agent.ppo.critic_error_clip": optional(above(0)),
     "agent.ppo.max_kl": optional(above(0)),
     "collector.total_frames": above(0),
     "collector.frames_per_batch": above(0),

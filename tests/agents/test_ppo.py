@@ -311,54 +311,6 @@ def test_shared_encoder_over_true_copies_learns_the_value_from_the_copies():
     assert grads[0].abs().sum() > 0 and not torch.allclose(grads[0], grads[1])
 
 
-def _clipped_agent(bound, seed=0):
-    torch.manual_seed(seed)
-    actor, critic = make_actor_critic(paper_model_cfg(), "state")
-    return (actor, critic, *make_ppo_loss(actor, critic, paper_ppo_cfg(critic_error_clip=bound)))
-
-
-def test_critic_error_clip_beyond_every_error_is_the_paper_update():
-    paper, clipped = make_agent(), _clipped_agent(1e6)
-    batch = synthetic_rollout(paper[0], "state")
-    paper_stats, paper_params = _updated(paper, batch.clone())
-    stats, params = _updated(clipped, batch.clone())
-    assert stats.pop("critic_error_clip_fraction") == 0.0
-    assert stats == paper_stats
-    assert all(torch.equal(a, b) for a, b in zip(params, paper_params))
-
-
-def test_critic_error_clip_bounds_each_errors_gradient():
-    """Every value error beyond the bound pulls on the critic as Huber's loss (doubled) would; those within it as
-    the squared error does. Checked against that loss written out, over the encoder's and the head's gradients."""
-    actor, critic, loss, advantage = _clipped_agent(1.0)
-    batch = synthetic_rollout(actor, "state")
-    with torch.no_grad():
-        advantage(batch)
-    flat = batch.reshape(-1)
-    with torch.no_grad():
-        error = flat["value_target"] - critic(flat.clone())["state_value"]
-    bound = float(error.abs().median())
-    loss.critic_error_clip = bound
-    params = list(actor.parameters()) + list(critic.module[-1].parameters())
-
-    def gradients(value_loss):
-        for p in params:
-            p.grad = None
-        value_loss.backward()
-        return [torch.zeros_like(p) if p.grad is None else p.grad.clone() for p in params]  # the actor's head: none
-
-    out = loss(flat.clone())
-    clipped = gradients(out["loss_critic"])
-    assert out["critic_error_clip_fraction"].item() == pytest.approx((error.abs() > bound).float().mean().item())
-    e = flat["value_target"] - critic(flat.clone())["state_value"]
-    huber = torch.where(e.abs() <= bound, e.pow(2), 2 * bound * e.abs() - bound**2)
-    expected = gradients(0.5 * huber.mean())
-    assert all(torch.allclose(a, b, rtol=1e-5, atol=1e-7) for a, b in zip(clipped, expected))
-    e = flat["value_target"] - critic(flat.clone())["state_value"]
-    plain = gradients(0.5 * e.pow(2).mean())
-    assert not all(torch.allclose(a, b, rtol=1e-3, atol=1e-6) for a, b in zip(clipped, plain))
-
-
 def test_max_kl_beyond_every_divergence_is_the_paper_update():
     plain, bounded = make_agent(), make_agent()
     batch = synthetic_rollout(plain[0], "state")

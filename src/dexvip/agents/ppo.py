@@ -25,8 +25,6 @@ from dexvip.errors import UserError
 
 LOSS_TERMS = ("loss_objective", "loss_critic", "loss_entropy")
 DIAGNOSTICS = ("entropy", "kl_approx", "clip_fraction", "explained_variance")
-# Returned by some losses only (``ErrorClippedPPOLoss``).
-OPTIONAL_DIAGNOSTICS = ("critic_error_clip_fraction",)
 # What GAE writes into a batch and the loss reads.
 GAE_OUTPUTS = ("advantage", "value_target", "state_value", "shifted_valid")
 # Value-network time slots beyond a row's length for the single-call GAE (see ``make_ppo_loss``).
@@ -37,65 +35,26 @@ class PPOConfigError(UserError):
     """A PPO setting is invalid."""
 
 
-class ErrorClippedPPOLoss(ClipPPOLoss):
-    """``ClipPPOLoss`` whose critic learns from each value error clipped to ``[-critic_error_clip,
-    critic_error_clip]`` (value units: the scaled rewards' discounted sums).
-
-    An element whose error ``value_target - state_value`` lies within the bound keeps its value target, so
-    its squared error and gradient are the plain loss's to the bit; beyond it the target is moved to the
-    bound's distance from the prediction, so that element pulls on the critic (and on an encoder the critic
-    shares with the actor) with a bounded gradient: Huber's, doubled, as the squared error is. One rare
-    return far from its prediction then cannot set the direction of a whole minibatch's clipped gradient.
-    The share of the minibatch's elements that were clipped is returned as ``critic_error_clip_fraction``;
-    ``explained_variance`` is measured against the clipped targets. Done in TorchRL's hook for the critic
-    loss's inputs, so TorchRL's loss is otherwise unchanged.
-    """
-
-    def __init__(self, *args, critic_error_clip: float, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.critic_error_clip = critic_error_clip
-        self._clip_fraction: torch.Tensor | None = None
-
-    def _critic_loss_inputs(self, target_return, state_value, old_state_value):
-        target_return, state_value, old_state_value = super()._critic_loss_inputs(
-            target_return, state_value, old_state_value
-        )
-        prediction = state_value.detach()
-        error = target_return - prediction
-        clipped = error.abs() > self.critic_error_clip
-        self._clip_fraction = clipped.float().mean()
-        bounded = prediction + error.clamp(-self.critic_error_clip, self.critic_error_clip)
-        return torch.where(clipped, bounded, target_return), state_value, old_state_value
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        out = super().forward(tensordict)
-        out.set("critic_error_clip_fraction", self._clip_fraction)
-        return out
-
-
 def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: Any) -> tuple[ClipPPOLoss, GAE]:
     """The clipped PPO loss and its GAE advantage module (the loss's value estimator).
 
     ``ppo_cfg`` fields: ``gamma`` (0.99), ``lmbda`` (0.95), ``clip_epsilon`` (0.2), ``entropy_coeff`` (1e-3),
-    ``critic_coeff`` (0.5), ``normalize_advantage`` (bool: standardise the advantage per minibatch) and
-    ``critic_error_clip`` (None, the paper's: no bound; else ``ErrorClippedPPOLoss``'s bound).
+    ``critic_coeff`` (0.5) and ``normalize_advantage`` (bool: standardise the advantage per minibatch).
     The critic loss is the squared error to the GAE value target, times ``critic_coeff``. With a shared
     encoder the loss runs it once per minibatch (``single_pass_networks``; a second time over true-state
     copies that differ from the actor's inputs); GAE runs the whole critic.
     """
     shared = shares_encoder(actor, critic) or encoder_rereads(actor, critic)
     loss_actor, loss_critic = single_pass_networks(actor, critic) if shared else (actor, critic)
-    settings = dict(
+    loss = ClipPPOLoss(
+        loss_actor,
+        loss_critic,
         clip_epsilon=ppo_cfg.clip_epsilon,
         entropy_coeff=ppo_cfg.entropy_coeff,
         critic_coeff=ppo_cfg.critic_coeff,
         loss_critic_type="l2",
         normalize_advantage=bool(ppo_cfg.normalize_advantage),
     )
-    if ppo_cfg.critic_error_clip is None:
-        loss = ClipPPOLoss(loss_actor, loss_critic, **settings)
-    else:
-        loss = ErrorClippedPPOLoss(loss_actor, loss_critic, critic_error_clip=ppo_cfg.critic_error_clip, **settings)
     # One critic call over the T observations of a row and its final next observation, instead of one over
     # the T observations and one over the T next ones (which are the same but for episode ends): half the
     # critic's compute. Each episode ending by truncation inside a row takes one extra slot; rows with more
@@ -141,8 +100,8 @@ def ppo_update(
 
     Returned keys: ``loss_objective``, ``loss_critic``, ``loss_entropy``, ``loss_total`` (their sum, what is
     minimised), ``entropy``, ``kl_approx``, ``clip_fraction``, ``explained_variance``, ``grad_norm`` (the
-    norm before clipping), the means over the steps taken; from an ``ErrorClippedPPOLoss``,
-    ``critic_error_clip_fraction``; with ``max_kl``, ``update_fraction`` (the share of the planned steps taken).
+    norm before clipping), the means over the steps taken; with ``max_kl``, ``update_fraction`` (the share of
+    the planned steps taken).
     """
     frames = batch.numel()
     if minibatch_size < 1 or frames % minibatch_size:
@@ -179,9 +138,8 @@ def ppo_update(
             for term in LOSS_TERMS:
                 sums[term] += out[term].item()
             sums["loss_total"] += total.item()
-            for key in (*DIAGNOSTICS, *OPTIONAL_DIAGNOSTICS):
-                if key in out.keys():
-                    sums[key] += out[key].float().mean().item()
+            for key in DIAGNOSTICS:
+                sums[key] += out[key].float().mean().item()
             sums["grad_norm"] += grad_norm.item()
             steps += 1
     stats = {key: value / steps for key, value in sums.items()}
