@@ -13,6 +13,8 @@ defaults:
   # After the method: the same shaping terms whatever the method's reward.
   - shaping: none
   - agent: ppo
+  # After the agent: what the critic reads and how far one update may move the policy.
+  - critic: paper
   - collector: cpu
   # After the physics and the agent: shortcuts that change results for cheaper frames (speed=fast).
   - speed: plain

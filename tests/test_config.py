@@ -43,7 +43,7 @@ def test_every_method_gets_the_same_shaping_under_one_experiment(experiment):
     for method in METHODS:
         cfg = compose_config(f"experiment={experiment}", f"method={method}")
         reward = {k: v for k, v in cfg.reward.items() if k not in METHOD_WEIGHTS}
-        shared.append((cfg.shaping.name, cfg.env.action_mode, reward))
+        shared.append((cfg.shaping.name, cfg.critic.name, cfg.env.action_mode, reward, cfg.agent))
     assert all(entry == shared[0] for entry in shared), experiment
 
 
@@ -68,6 +68,17 @@ def test_the_quickstart_starts_the_noise_once_the_policy_grasps_and_the_paper_fr
         assert cfg.noise.ramp_success is None and cfg.noise.ramp_frames is None, overrides
 
 
+def test_the_quickstart_critic_reads_the_true_state_with_a_bounded_update_and_the_paper_is_one_override_away():
+    quick = compose_config("noise=heavy")
+    assert (quick.critic.name, quick.agent.model.critic_inputs.value, quick.agent.ppo.max_kl) == (
+        "asymmetric", "true_state_shared_encoder", 0.1)
+    paper = compose_config("experiment=paper")
+    for cfg in (compose_config("noise=heavy", "critic=paper"), paper):
+        assert (cfg.critic.name, cfg.agent.model.critic_inputs.value, cfg.agent.ppo.max_kl) == ("paper", "observed", None)
+    # The command line's keys win over the group's.
+    assert compose_config("agent.ppo.max_kl=0.05").agent.ppo.max_kl == 0.05
+
+
 def test_seed_ranges_expand_into_a_multirun():
     assert expand_ranges(["seed=0..3", "noise=heavy"]) == ["--multirun", "seed=0,1,2,3", "noise=heavy"]
     assert expand_ranges(["-m", "seed=2..3"]) == ["-m", "seed=2,3"]
@@ -84,7 +95,9 @@ def test_a_wrong_type_fails_at_composition():
 def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation():
     quick = compose_config("experiment=quickstart", "method=graff")
     compare = compose_config("experiment=cpu_compare", "method=graff")
-    assert compare.reward == quick.reward and compare.env == quick.env and compare.agent == quick.agent
+    assert compare.reward == quick.reward and compare.env == quick.env
+    # The comparison keeps the paper's critic and update, as its protocol was fixed.
+    assert compare.critic.name == "paper" and compare.agent == compose_config("method=graff", "critic=paper").agent
     assert compare.objects == quick.objects and compare.shaping == quick.shaping
     # The comparison keeps the paper's full noise from the first frame, as its protocol was fixed.
     assert compare.noise.ramp_success is None and {**compare.noise, "ramp_success": None} == {**quick.noise, "ramp_success": None}

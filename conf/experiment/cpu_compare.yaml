@@ -11,10 +11,12 @@
 # - the paper's protocol on 20 test episodes per object (not 100) at yaws spread over [0°, 180°];
 # - run folders named for method, reward, noise and seed, so a restarted sweep resumes each in place;
 # - the paper's full noise from the first frame (noise_schedule=full), as the protocol was fixed before the
-#   quickstart's noise curriculum existed.
+#   quickstart's noise curriculum existed;
+# - the paper's critic and update (critic=paper), for the same reason.
 defaults:
   - quickstart
   - override /noise_schedule: full
+  - override /critic: paper
 
 collector:
   total_frames: 1200000

@@ -16,12 +16,16 @@
 # - two observations beyond the paper's: the actuator targets and the tracked affordance points;
 # - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
 #   saturates half of the [-1, 1] action range with noise), a tanh-bounded mean, a larger learning rate
-#   than the paper's 150M-frame 5e-5, and rewards scaled for the critic.
+#   than the paper's 150M-frame 5e-5, and rewards scaled for the critic;
+# - critic=asymmetric (conf/critic/asymmetric.yaml, the same for every method): the value reads the noise-free
+#   state through the actor's encoder, and an update stops once the policy has moved 0.1 in approximate KL
+#   (critic=paper: the paper's).
 defaults:
   - override /objects: quick
   - override /obs: state
   - override /shaping: cpu
   - override /noise_schedule: success
+  - override /critic: asymmetric
 
 env:
   action_mode: relative

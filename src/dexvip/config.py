@@ -158,6 +158,16 @@ class ShapingConfig:
 
 
 @dataclasses.dataclass
+class CriticConfig:
+    """Which critic and update bound the run uses (``conf/critic/``; the values it sets are in ``agent.model``
+    and ``agent.ppo``)."""
+
+    # A label only: the values are agent.model.critic_inputs and agent.ppo.max_kl, printed beside it (the command
+    # line may change either). The default lets configs saved before this group load.
+    name: str = "paper"
+
+
+@dataclasses.dataclass
 class SpeedConfig:
     """Which result-changing shortcuts the run takes (``conf/speed/``; the values it sets are in ``env.physics``
     and ``agent.ppo``)."""
@@ -315,6 +325,7 @@ class Config:
     method: MethodConfig = field(default_factory=MethodConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     collector: CollectorConfig = field(default_factory=CollectorConfig)
+    critic: CriticConfig = field(default_factory=CriticConfig)
     speed: SpeedConfig = field(default_factory=SpeedConfig)
     logger: LoggerConfig = field(default_factory=LoggerConfig)
     priors: PriorsConfig = field(default_factory=PriorsConfig)

@@ -84,6 +84,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "noise": cfg.noise.name,
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
+        "critic": cfg.critic.name,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "speed": cfg.speed.name,
         "noslip_iterations": cfg.env.physics.noslip_iterations,
@@ -111,11 +112,11 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])
     elif noise != "none" and run["noise_ramp_success"]:
         noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
-    log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s critic_inputs=%s",
-             ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise, run["critic_inputs"])
-    log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s; max_kl=%s", run["speed"],
-             run["noslip_iterations"], run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch",
-             run["max_kl"])
+    log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s",
+             ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise)
+    log.info("critic=%s: critic_inputs=%s, max_kl=%s", run["critic"], run["critic_inputs"], run["max_kl"])
+    log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s", run["speed"],
+             run["noslip_iterations"], run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch")
     if run["experiment"]:
         log.info("experiment=%s sets (conf/experiment/%s.yaml): %s", run["experiment"], run["experiment"],
                  " ".join(preset_settings(run["experiment"])) or "nothing")

@@ -161,8 +161,8 @@ class Trainer:
             cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads, critic_shares_encoder=shared
         )
         if critic_reads:
-            log.info("critic: %s over the noise-free %s (agent.model.critic_inputs=%s; the paper's critic: "
-                     "agent.model.critic_inputs=observed)", "the actor's encoder" if shared else "its own encoder",
+            log.info("critic: %s over the noise-free %s (agent.model.critic_inputs=%s; the paper's critic and "
+                     "update: critic=paper)", "the actor's encoder" if shared else "its own encoder",
                      ", ".join(true_keys), critic_inputs)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
         # The learner (actor, critic and the loss's copies of their parameters) on ``device``.

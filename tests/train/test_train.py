@@ -125,6 +125,14 @@ def test_the_run_header_names_the_speed_shortcuts(caplog, speed, noslip, epochs,
     assert f"speed={speed}: noslip_iterations={noslip}; PPO {epochs} epochs, advantage {advantage}" in caplog.text
 
 
+@pytest.mark.parametrize("critic, inputs, max_kl", [("asymmetric", "true_state_shared_encoder", "0.1"),
+                                                    ("paper", "observed", "None")])
+def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(compose_config("experiment=quickstart", f"critic={critic}"), "quickstart"))
+    assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}" in caplog.text
+
+
 @pytest.mark.slow
 def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
@@ -370,10 +378,11 @@ def test_a_signal_stops_a_multirun_before_its_next_job(tmp_path):
 
 def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
     settings = preset_settings("quickstart")
-    assert settings[:4] == ["objects=quick", "obs=state", "shaping=cpu", "noise_schedule=success"]
+    assert settings[:5] == ["objects=quick", "obs=state", "shaping=cpu", "noise_schedule=success", "critic=asymmetric"]
     cfg = compose_config()
-    assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name, cfg.noise_schedule.name) == ("quick", "state", "cpu", "success")
-    for setting in settings[4:]:
+    assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name, cfg.noise_schedule.name, cfg.critic.name) == (
+        "quick", "state", "cpu", "success", "asymmetric")
+    for setting in settings[5:]:
         key, value = setting.split("=", 1)
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
@@ -389,12 +398,13 @@ def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
     assert "checkpoint_interval=200000" not in settings
     cfg = compose_config("experiment=cpu_compare")
     assert "noise_schedule=full" in settings and "noise_schedule=success" not in settings
+    assert "critic=paper" in settings and "critic=asymmetric" not in settings
     for setting in settings[3:]:
         key, value = setting.split("=", 1)
         if key.startswith("hydra."):
             continue
-        if key == "noise_schedule":  # a group choice: its option's name
-            assert cfg.noise_schedule.name == value
+        if key in ("noise_schedule", "critic"):  # a group choice: its option's name
+            assert cfg[key].name == value
             continue
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node

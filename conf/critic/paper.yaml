@@ -1,0 +1,10 @@
+# @package _global_
+# The paper's critic and update: the value shares the actor's encoder and reads the same (noisy) observations,
+# and every planned PPO minibatch step is taken.
+critic:
+  name: paper
+agent:
+  model:
+    critic_inputs: observed
+  ppo:
+    max_kl: null
