@@ -154,16 +154,18 @@ class Trainer:
             physics_threads=collector.physics_threads if in_process else 1,
         )
         true_keys = true_state_keys(cfg)
-        critic_reads = {key: true_state_key(key) for key in true_keys} or None
         critic_inputs = choice_name(cfg.agent.model.critic_inputs)
         shared = critic_inputs == CriticInputs.true_state_shared_encoder.value
+        # The actor's encoder over observations no noise changes is the paper's critic.
+        paper_critic = critic_inputs == CriticInputs.observed.value or (shared and not true_keys)
+        critic_reads = None if paper_critic else {key: true_state_key(key) for key in true_keys}
         self.actor, self.critic = make_actor_critic(
             cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size, critic_reads, critic_shares_encoder=shared
         )
-        if critic_reads:
+        if critic_inputs != CriticInputs.observed.value:
             log.info("critic: %s over the noise-free %s (agent.model.critic_inputs=%s; the paper's critic and "
                      "update: critic=paper)", "the actor's encoder" if shared else "its own encoder",
-                     ", ".join(true_keys), critic_inputs)
+                     ", ".join(true_keys) or "observations (the noise changes none)", critic_inputs)
         self.loss, self.advantage = make_ppo_loss(self.actor, self.critic, cfg.agent.ppo)
         # The learner (actor, critic and the loss's copies of their parameters) on ``device``.
         self.device = torch.device(cfg.device)

@@ -7,7 +7,7 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from dexvip.envs.factory import make_base_env, make_env
+from dexvip.envs.factory import make_base_env, make_env, true_state_keys
 from tests.conftest import compose_config
 
 
@@ -100,6 +100,23 @@ def test_an_object_forced_through_the_table_ends_that_episode_only(cfg, caplog):
     again = env.reset(out.set("_reset", out["done"]))
     assert not again["diverged"].any()
     assert again["object_index"].shape == (2, 1)
+
+
+@pytest.mark.parametrize("overrides, copied", [
+    (["noise=heavy"], ["joint_pos", "joint_vel", "aff_points", "hand_aff_dist"]),
+    (["noise=heavy", "obs=visual"], ["joint_pos", "joint_vel", "aff_points", "hand_aff_dist", "rgb"]),
+    (["noise=heavy", "noise.tracking_std=0", "noise.freeze_prob=0"], ["joint_pos", "joint_vel"]),
+    (["noise=heavy", "noise.proprio_std=0", "noise.tracking_std=0"], ["aff_points", "hand_aff_dist"]),
+    (["noise=heavy", "noise.proprio_std=0", "noise.tracking_std=0", "noise.freeze_prob=0"], []),
+    (["noise=none"], []),
+    (["noise=heavy", "critic=paper"], []),
+])
+def test_a_true_state_critic_gets_copies_of_the_observations_the_configured_noise_changes(overrides, copied):
+    cfg = compose_config("experiment=quickstart", *overrides)
+    assert true_state_keys(cfg) == copied
+    if "obs=visual" not in overrides:
+        observation = make_env(cfg, 1, seed=0, normalize=False).reset()
+        assert sorted(k for k in observation.keys() if k.startswith("true_")) == sorted(f"true_{k}" for k in copied)
 
 
 def test_sensing_noise_leaves_the_world_the_reward_and_the_true_state_copies_untouched():

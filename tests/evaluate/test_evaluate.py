@@ -108,6 +108,32 @@ def test_the_normaliser_is_the_trained_one_and_stays_frozen(trained):
         env.close()
 
 
+@pytest.mark.parametrize("trained_noise, evaluated_noise", [("heavy", "none"), ("none", "heavy"), ("heavy", "heavy")])
+def test_a_true_state_critics_run_is_evaluated_without_noise_free_copies(trained_noise, evaluated_noise):
+    """Only the actor runs in evaluation: whatever copies the training env kept (of the observations its noise
+    changed), the evaluation env keeps none, and its normaliser takes the trained statistics of the observations."""
+    from dexvip.envs.factory import make_env
+    from dexvip.evaluation.worlds import evaluation_world_config
+
+    cfg = compose_config("experiment=smoke", f"noise={trained_noise}", "critic=asymmetric")
+    training = make_env(cfg, 2, seed=0, normalize=True)
+    td = training.reset()
+    for _ in range(3):
+        td = training.rand_step(td)["next"]
+    stats = observation_stats(training.transform.state_dict())
+    assert any(".-|-.true_" in name for name in stats) is (trained_noise == "heavy")
+    noise = compose_config(f"noise={evaluated_noise}").noise
+    env = build_env(evaluation_world_config(cfg, noise), smoke_protocol(cfg, stability=False), 2, 0, stats)
+    try:
+        assert not [key for key in env.reset().keys() if key.startswith("true_")]
+        loaded = next(t for t in env.transform if isinstance(t, VecNormV2)).state_dict()["_extra_state"]
+        assert sorted(loaded) == sorted(name for name in stats if ".-|-.true_" not in name)
+        assert all(torch.equal(loaded[name], stats[name]) for name in loaded)
+    finally:
+        env.close()
+        training.close()
+
+
 def test_the_sampled_action_is_a_seeded_draw_from_the_gaussian_whose_mean_is_the_deterministic_action(trained):
     cfg = trained.cfg
     mean_policy = ActorPolicy(trained.actor, cfg.agent.model, "state", 64)

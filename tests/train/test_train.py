@@ -181,7 +181,9 @@ def test_the_noise_ramp_counts_every_collector_process_frames_into_the_checkpoin
 def test_before_the_success_ramp_opens_a_noisy_run_is_the_noise_free_run(tmp_path):
     gated = ["noise=heavy", "noise.ramp_success=[0.5,1.0]"]
     runs = {"none": ["noise=none"], "gated": gated,
-            "shared_true_critic": [*gated, "agent.model.critic_inputs=true_state_shared_encoder"]}
+            "shared_true_critic": [*gated, "agent.model.critic_inputs=true_state_shared_encoder"],
+            # No noise, no copies: the shared encoder over the observations (the shortcut of the copies above).
+            "shared_true_critic_no_noise": ["noise=none", "agent.model.critic_inputs=true_state_shared_encoder"]}
     rows, output = {}, {}
     results = train_at_once(*([f"hydra.run.dir={tmp_path / name}", "collector.workers=2", "collector.frames_per_batch=400",
                                 "collector.total_frames=800", "eval.after_training=false", *overrides]
@@ -190,13 +192,15 @@ def test_before_the_success_ramp_opens_a_noisy_run_is_the_noise_free_run(tmp_pat
         assert result.returncode == 0, result.stderr[-2000:]
         rows[name], output[name] = [data_fields(r) for r in records(tmp_path / name)], result.stdout + result.stderr
     assert "noise=heavy (rising from 0 as training success goes from 0.5 to 1)" in output["gated"]
-    assert "critic: the actor's encoder over the noise-free" in output["shared_true_critic"]
+    assert "critic: the actor's encoder over the noise-free joint_pos" in output["shared_true_critic"]
+    assert "over the noise-free observations (the noise changes none)" in output["shared_true_critic_no_noise"]
     for name in ("gated", "shared_true_critic"):
         assert [r.pop("noise_scale") for r in rows[name]] == [0.0, 0.0]
     # Bit for bit: the noise transforms drew nothing, so the policy sampled what the noise-free run sampled;
     # and the shared encoder over the noise-free copies, equal to the observations, is the paper's critic.
     assert rows["gated"] == rows["none"]
     assert rows["shared_true_critic"] == rows["none"]
+    assert rows["shared_true_critic_no_noise"] == rows["none"]
 
 
 @pytest.mark.slow

@@ -95,21 +95,25 @@ def make_env(
 
 
 def true_state_keys(cfg) -> list[str]:
-    """The observations the env also delivers noise-free (``true_<key>``): those noise may change, when the
-    critic reads the true state (``agent.model.critic_inputs=true_state`` or ``true_state_shared_encoder``);
-    none otherwise."""
+    """The observations the env also delivers noise-free (``true_<key>``) when the critic reads the true state
+    (``agent.model.critic_inputs=true_state`` or ``true_state_shared_encoder``): those the configured noise
+    changes (none under ``noise=none`` or actuation noise alone, where the critic's inputs are the
+    observations); none for the paper's critic."""
     if choice_name(cfg.agent.model.critic_inputs) == CriticInputs.observed.value:
         return []
-    return [key for key in NOISED_KEYS if key != "rgb" or cfg.obs.name == "visual"]
+    changed = {key for transform in make_noise_transforms(cfg.noise, obs=cfg.obs.name) for key in transform.out_keys}
+    return [key for key in NOISED_KEYS if key in changed]
 
 
-def make_env_transforms(cfg, normalize: bool, training_frames_per_step: int | None = None) -> Compose:
+def make_env_transforms(
+    cfg, normalize: bool, training_frames_per_step: int | None = None, true_state: bool = True
+) -> Compose:
     """The transforms ``make_env`` puts on its base env (noise-free copies for a true-state critic, noise,
     normalisation, episode reward and length), for envs built around ``make_base_env`` directly (evaluation:
     rescaled or reweighted objects, in process). A training env passes ``training_frames_per_step`` (training
     frames per step of this env), which ``noise.ramp_frames`` counts in; without it there is no curriculum and the
-    noise is full."""
-    copied = true_state_keys(cfg)
+    noise is full. ``true_state=False`` leaves out the noise-free copies (evaluation: only the actor runs)."""
+    copied = true_state_keys(cfg) if true_state else []
     transforms = [true_state_copy(copied)] if copied else []
     transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
                                         success_window=cfg.eval.success_window)

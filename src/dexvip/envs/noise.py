@@ -26,8 +26,9 @@ training frames (``noise.ramp_frames``), :class:`SuccessNoiseRamp` as training s
 noise-free run. Evaluation builds no curriculum and always sees the full noise.
 
 The noise-free values: :func:`true_state_copy`, placed before the noise transforms, keeps a copy of every
-observation they may change (``NOISED_KEYS``) under ``true_<key>``; a critic that reads the true state (an
-asymmetric actor-critic, ``agent.model.critic_inputs=true_state``) reads those copies.
+observation they change (of ``NOISED_KEYS``: the ``out_keys`` of the transforms built) under ``true_<key>``; a
+critic that reads the true state (an asymmetric actor-critic, ``agent.model.critic_inputs=true_state``) reads
+those copies.
 
 Noise presets (``conf/noise``); Supp. A gives the heavy values except the actuation sigma:
 

@@ -77,11 +77,13 @@ def build_env(
     base = make_base_env(cfg, worlds, seed, object_scale=object_scale, object_mass=object_mass)
     for world in base.composer_envs:
         world.set_time_limit_steps(protocol.total_steps)
-    env = TransformedEnv(base, make_env_transforms(cfg, normalize))
+    # Only the actor runs: no noise-free copies for a true-state critic, whatever the evaluation's noise.
+    env = TransformedEnv(base, make_env_transforms(cfg, normalize, true_state=False))
     if normalize:
         vecnorm = next(t for t in env.transform if isinstance(t, VecNormV2))
         # Training keeps one set of statistics for all worlds (``reduce_batch_dims``): it fits any batch size.
-        state = {key: value.clone() for key, value in stats.items()}
+        # Its entries are ``<statistic>.-|-.<key>``; those of the copies (``true_<key>``) are left out.
+        state = {name: value.clone() for name, value in stats.items() if name.rsplit(".", 1)[-1] in vecnorm.in_keys}
         vecnorm.load_state_dict({"initialized": torch.tensor(True), "_extra_state": state})
         vecnorm.freeze()
     env.set_seed(seed)
