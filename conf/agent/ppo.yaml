@@ -38,3 +38,7 @@ ppo:
   # null (the paper's): every planned minibatch step. A number: an update ends at the first minibatch (after the
   # first) whose approximate KL divergence from the collecting policy exceeds it, without that step.
   max_kl: null
+  # The critic's loss to the GAE value target: l2 (the paper's and CleanRL's squared error) or smooth_l1 (the
+  # Huber loss, threshold 1 in scaled-return units; TorchRL's default): with a shared encoder its gradient on
+  # large value errors does not outgrow the actor's.
+  critic_loss: l2

@@ -47,6 +47,13 @@ class CriticInputs(enum.Enum):
     true_state_shared_encoder = "true_state_shared_encoder"
 
 
+class CriticLoss(enum.Enum):
+    """The critic's regression loss to the GAE value target (TorchRL's ``loss_critic_type``)."""
+
+    l2 = "l2"
+    smooth_l1 = "smooth_l1"
+
+
 class ActionMode(enum.Enum):
     """How an action in [-1, 1]^30 sets the actuator targets (see ``dexvip.sim.task.TaskConfig``)."""
 
@@ -233,6 +240,7 @@ class PPOConfig:
     # None (the paper's): every planned minibatch step; a bound: an update ends at the first minibatch (after the
     # first) whose approximate KL from the collecting policy exceeds it (dexvip.agents.ppo.ppo_update).
     max_kl: Optional[float] = None
+    critic_loss: CriticLoss = CriticLoss.l2
 
 
 @dataclasses.dataclass

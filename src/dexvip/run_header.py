@@ -91,6 +91,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "ppo_epochs": cfg.agent.ppo.epochs,
         "advantage_per_epoch": bool(cfg.agent.ppo.advantage_per_epoch),
         "max_kl": cfg.agent.ppo.max_kl,
+        "critic_loss": choice_name(cfg.agent.ppo.critic_loss),
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
         "overrides": list(overrides),
@@ -114,7 +115,8 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
     log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s",
              ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise)
-    log.info("critic=%s: critic_inputs=%s, max_kl=%s", run["critic"], run["critic_inputs"], run["max_kl"])
+    log.info("critic=%s: critic_inputs=%s, max_kl=%s, critic_loss=%s", run["critic"], run["critic_inputs"],
+             run["max_kl"], run["critic_loss"])
     log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s", run["speed"],
              run["noslip_iterations"], run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch")
     if run["experiment"]:

@@ -30,7 +30,8 @@ def paper_model_cfg(**overrides) -> SimpleNamespace:
 
 
 def paper_ppo_cfg(**overrides) -> SimpleNamespace:
-    cfg = dict(gamma=0.99, lmbda=0.95, clip_epsilon=0.2, entropy_coeff=1e-3, critic_coeff=0.5, normalize_advantage=True)
+    cfg = dict(gamma=0.99, lmbda=0.95, clip_epsilon=0.2, entropy_coeff=1e-3, critic_coeff=0.5, normalize_advantage=True,
+               critic_loss="l2")
     cfg.update(overrides)
     return SimpleNamespace(**cfg)
 

@@ -45,6 +45,25 @@ def test_make_ppo_loss_settings():
     assert advantage.value_network is critic
 
 
+HUBER = lambda e: e**2 / 2 if e < 1 else e - 0.5  # noqa: E731
+
+
+@pytest.mark.parametrize("critic_loss, per_sample", [("l2", lambda e: e**2), ("smooth_l1", HUBER)])
+@pytest.mark.parametrize("error", [0.5, 10.0])
+def test_critic_loss_is_the_configured_regression(critic_loss, per_sample, error):
+    """critic_loss=l2 (the paper's) is the squared error to the value target; smooth_l1 is the Huber loss of
+    threshold 1: quadratic within it, linear (error - 0.5) beyond. Both times critic_coeff."""
+    torch.manual_seed(0)
+    actor, critic = make_actor_critic(paper_model_cfg(), "state")
+    loss, advantage = make_ppo_loss(actor, critic, paper_ppo_cfg(critic_loss=critic_loss))
+    batch = synthetic_rollout(actor, "state")
+    with torch.no_grad():
+        advantage(batch)
+        batch["value_target"] = critic(batch.clone())["state_value"] + error
+        out = loss(batch)
+    assert out["loss_critic"].item() == pytest.approx(0.5 * per_sample(error), rel=1e-4)
+
+
 def test_shared_encoder_parameters_counted_once():
     actor, critic, loss, _ = make_agent("visual")
     unique = {id(p) for p in actor.parameters()} | {id(p) for p in critic.parameters()}

@@ -130,7 +130,7 @@ def test_the_run_header_names_the_speed_shortcuts(caplog, speed, noslip, epochs,
 def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(describe_run(compose_config("experiment=quickstart", f"critic={critic}"), "quickstart"))
-    assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}" in caplog.text
+    assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}, critic_loss=l2" in caplog.text
 
 
 @pytest.mark.slow

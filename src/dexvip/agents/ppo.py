@@ -39,10 +39,11 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
     """The clipped PPO loss and its GAE advantage module (the loss's value estimator).
 
     ``ppo_cfg`` fields: ``gamma`` (0.99), ``lmbda`` (0.95), ``clip_epsilon`` (0.2), ``entropy_coeff`` (1e-3),
-    ``critic_coeff`` (0.5) and ``normalize_advantage`` (bool: standardise the advantage per minibatch).
-    The critic loss is the squared error to the GAE value target, times ``critic_coeff``. With a shared
-    encoder the loss runs it once per minibatch (``single_pass_networks``; a second time over true-state
-    copies that differ from the actor's inputs); GAE runs the whole critic.
+    ``critic_coeff`` (0.5), ``normalize_advantage`` (bool: standardise the advantage per minibatch) and
+    ``critic_loss`` (``l2``: the squared error to the GAE value target; ``smooth_l1``: the Huber loss with
+    threshold 1, whose gradient stops growing with errors beyond 1 in the scaled return's units), times
+    ``critic_coeff``. With a shared encoder the loss runs it once per minibatch (``single_pass_networks``; a
+    second time over true-state copies that differ from the actor's inputs); GAE runs the whole critic.
     """
     shared = shares_encoder(actor, critic) or encoder_rereads(actor, critic)
     loss_actor, loss_critic = single_pass_networks(actor, critic) if shared else (actor, critic)
@@ -52,7 +53,8 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
         clip_epsilon=ppo_cfg.clip_epsilon,
         entropy_coeff=ppo_cfg.entropy_coeff,
         critic_coeff=ppo_cfg.critic_coeff,
-        loss_critic_type="l2",
+        # An enum member under the structured config, its name in a bare one.
+        loss_critic_type=getattr(ppo_cfg.critic_loss, "value", ppo_cfg.critic_loss),
         normalize_advantage=bool(ppo_cfg.normalize_advantage),
     )
     # One critic call over the T observations of a row and its final next observation, instead of one over
