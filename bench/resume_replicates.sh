@@ -34,10 +34,11 @@ for item in yaml.safe_load(open(sys.argv[1])):
 EOF
 )
 failed=0
-for setting in "$@"; do
-  label=${setting%%=*}
-  read -r -a extra <<< "${setting#*=}"
-  for k in $(seq 0 $((replicates - 1))); do
+# Replicate by replicate, every setting within each, so that an interrupted sweep leaves the settings even.
+for k in $(seq 0 $((replicates - 1))); do
+  for setting in "$@"; do
+    label=${setting%%=*}
+    read -r -a extra <<< "${setting#*=}"
     dest="outputs/resumes/$(basename "$run")-from$from/$label-r$k"
     if grep -qs '"evaluation"' "$dest/summary.json"; then continue; fi
     if [ ! -f "$dest/checkpoints/last.pt" ]; then
