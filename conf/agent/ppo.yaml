@@ -27,6 +27,9 @@ ppo:
   epochs: 4
   minibatches: 4
   lr: 5.0e-5
+  # constant (the paper's) or linear: the update after f of the run's total_frames uses lr * (1 - f/total),
+  # falling to 0 by the end (CleanRL's and TorchRL's reference PPO anneal it so).
+  lr_schedule: constant
   entropy_coeff: 0.001
   critic_coeff: 0.5
   max_grad_norm: 0.5

@@ -54,6 +54,13 @@ class CriticLoss(enum.Enum):
     smooth_l1 = "smooth_l1"
 
 
+class LRSchedule(enum.Enum):
+    """The learning rate over training (``dexvip.agents.ppo.scheduled_lr``)."""
+
+    constant = "constant"
+    linear = "linear"
+
+
 class ActionMode(enum.Enum):
     """How an action in [-1, 1]^30 sets the actuator targets (see ``dexvip.sim.task.TaskConfig``)."""
 
@@ -241,6 +248,7 @@ class PPOConfig:
     # first) whose approximate KL from the collecting policy exceeds it (dexvip.agents.ppo.ppo_update).
     max_kl: Optional[float] = None
     critic_loss: CriticLoss = CriticLoss.l2
+    lr_schedule: LRSchedule = LRSchedule.constant
 
 
 @dataclasses.dataclass

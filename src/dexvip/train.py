@@ -35,7 +35,7 @@ from torchrl.envs import VecNormV2
 from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
-from dexvip.agents.ppo import make_ppo_loss, ppo_update
+from dexvip.agents.ppo import make_ppo_loss, ppo_update, scheduled_lr
 from dexvip.checkpoint import (
     RESUME_KEYS,
     CheckpointError,
@@ -383,11 +383,15 @@ class Trainer:
                 if self.bc_term is not None:
                     self._fetch_worker_statistics(collector)  # the demonstrations are normalised as the batch is
                 torch.set_num_threads(cfg.collector.update_threads)
+                lr = scheduled_lr(cfg.agent.ppo.lr, cfg.agent.ppo.lr_schedule, self.frames, cfg.collector.total_frames)
+                for group in self.optimizer.param_groups:
+                    group["lr"] = lr
                 losses = ppo_update(
                     self.loss, self.optimizer, batch.to(self.device), cfg.agent.ppo.epochs, minibatch_size,
                     cfg.agent.ppo.max_grad_norm, auxiliary=self.bc_term,
                     advantage_per_epoch=cfg.agent.ppo.advantage_per_epoch, max_kl=cfg.agent.ppo.max_kl,
                 )
+                losses["lr"] = lr
                 if self.bc_term is not None:
                     losses["bc_nll"] = self.bc_term.pop_nll()
                     losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)

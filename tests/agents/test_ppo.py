@@ -12,7 +12,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from dexvip.agents.models import MOTOR_SHAPES, make_actor_critic
-from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update
+from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update, scheduled_lr
 
 PAPER_LR = 5e-5
 RETURNED = (
@@ -62,6 +62,16 @@ def test_critic_loss_is_the_configured_regression(critic_loss, per_sample, error
         batch["value_target"] = critic(batch.clone())["state_value"] + error
         out = loss(batch)
     assert out["loss_critic"].item() == pytest.approx(0.5 * per_sample(error), rel=1e-4)
+
+
+def test_the_linear_learning_rate_falls_from_lr_to_lr_over_iterations():
+    """lr_schedule=linear: lr at the first update, proportionally less after each batch, lr / iterations at the
+    last (a run of 4 batches of 100 frames); constant: lr throughout."""
+    linear = [scheduled_lr(1e-4, "linear", frames, 400) for frames in (0, 100, 200, 300)]
+    assert linear == pytest.approx([1e-4, 0.75e-4, 0.5e-4, 0.25e-4])
+    assert [scheduled_lr(1e-4, "constant", frames, 400) for frames in (0, 300)] == [1e-4, 1e-4]
+    with pytest.raises(PPOConfigError, match="lr_schedule"):
+        scheduled_lr(1e-4, "cosine", 0, 400)
 
 
 def test_shared_encoder_parameters_counted_once():

@@ -93,6 +93,20 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
     assert run["overrides"] == ["experiment=smoke"]
 
 
+@pytest.mark.slow
+def test_a_linear_learning_rate_is_what_the_updates_use(tmp_path):
+    """agent.ppo.lr_schedule=linear: each iteration's logged lr is the optimiser's for that update, lr * (1 -
+    frames before it / total frames), and the run differs from the constant rate's only from the second update."""
+    constant, linear = tmp_path / "constant", tmp_path / "linear"
+    results = train_at_once([f"hydra.run.dir={constant}"], [f"hydra.run.dir={linear}", "agent.ppo.lr_schedule=linear"])
+    assert all(result.returncode == 0 for result in results), results[-1].stderr[-2000:]
+    lr = compose_config("experiment=smoke").agent.ppo.lr
+    assert [r["lr"] for r in records(constant)] == [lr, lr]
+    assert [r["lr"] for r in records(linear)] == pytest.approx([lr, lr / 2])
+    assert data_fields(records(linear)[0]) == data_fields(records(constant)[0])
+    assert load_checkpoint(linear / "checkpoints" / "last.pt")["optimizer"]["param_groups"][0]["lr"] == pytest.approx(lr / 2)
+
+
 @pytest.mark.parametrize("while_grasped", [False, True])
 def test_the_run_header_says_when_r_table_is_charged(caplog, while_grasped):
     cfg = compose_config("experiment=quickstart", f"reward.table_while_grasped={str(while_grasped).lower()}")

@@ -70,6 +70,18 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
     return loss, advantage
 
 
+def scheduled_lr(lr: float, schedule: Any, frames: int, total_frames: int) -> float:
+    """The learning rate of the update that follows ``frames`` collected frames of a ``total_frames`` run:
+    ``lr`` throughout (``constant``), or ``lr * (1 - frames / total_frames)`` (``linear``: ``lr`` at the first
+    update, ``lr / iterations`` at the last)."""
+    name = getattr(schedule, "value", schedule)
+    if name == "constant":
+        return lr
+    if name == "linear":
+        return lr * max(0.0, 1.0 - frames / total_frames)
+    raise PPOConfigError(f"agent.ppo.lr_schedule: unknown schedule {name!r} (constant or linear)")
+
+
 def _root_keys(keys) -> list[str]:
     return [key for key in keys if isinstance(key, str)]
 
