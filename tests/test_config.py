@@ -92,6 +92,14 @@ def test_a_wrong_type_fails_at_composition():
         compose_config("agent.ppo.lr=fast")
 
 
+def test_the_quickstart_evaluates_the_best_of_its_last_three_checkpoints():
+    quick = compose_config("experiment=quickstart")
+    assert (quick.checkpoint_interval, quick.checkpoints_kept, quick.eval.select_from) == (200_000, 3, 3)
+    assert quick.collector.total_frames - 2 * quick.checkpoint_interval == 1_400_000
+    paper = compose_config("experiment=paper")
+    assert (paper.checkpoints_kept, paper.eval.select_from) == (0, 1)
+
+
 def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation():
     quick = compose_config("experiment=quickstart", "method=graff")
     compare = compose_config("experiment=cpu_compare", "method=graff")

@@ -19,7 +19,11 @@
 #   than the paper's 150M-frame 5e-5, and rewards scaled for the critic;
 # - critic=asymmetric (conf/critic/asymmetric.yaml, the same for every method): the value reads the noise-free
 #   state through the actor's encoder, and an update stops once the policy has moved 0.1 in approximate KL
-#   (critic=paper: the paper's).
+#   (critic=paper: the paper's);
+# - the evaluation after training scores the one of the run's last three checkpoints (1.4M, 1.6M, 1.8M frames)
+#   of highest success on 10 validation episodes per object at other yaws (eval.select_from=3; the paper's:
+#   the final policy, eval.select_from=1): late in training one run's success swings by 0.2-0.5 within 100k
+#   frames, and one final policy evaluated at 0 where its checkpoint 200k frames earlier scored 85.
 defaults:
   - override /objects: quick
   - override /obs: state
@@ -48,3 +52,6 @@ agent:
     minibatches: 4
     reward_scale: 0.02
 checkpoint_interval: 200000
+checkpoints_kept: 3
+eval:
+  select_from: 3
