@@ -35,13 +35,14 @@ def read_metrics(run_dir: Path) -> list[dict]:
 
 
 def window_means(rows: list[dict], metric: str, window: int, windows: int) -> list[float | None]:
-    """Mean of ``metric`` over the iterations of each window; ``None`` where the run has no record."""
+    """Mean of ``metric`` over the iterations of each window; ``None`` where the run has no record of it (a
+    window it did not reach, or a metric its code did not log)."""
     frames = np.array([r["frames"] for r in rows])
     values = np.array([r.get(metric, np.nan) for r in rows], dtype=float)
     out: list[float | None] = []
     for k in range(windows):
-        inside = (frames > k * window) & (frames <= (k + 1) * window)
-        out.append(float(np.nanmean(values[inside])) if inside.any() else None)
+        inside = (frames > k * window) & (frames <= (k + 1) * window) & ~np.isnan(values)
+        out.append(float(values[inside].mean()) if inside.any() else None)
     return out
 
 
@@ -49,7 +50,8 @@ def table(runs: dict[str, list[dict]], metric: str, window: int, windows: int) -
     heads = [f"{k * window // 1000}–{(k + 1) * window // 1000}k" for k in range(windows)]
     lines = [f"**{metric}**", "", "| run | " + " | ".join(heads) + " |", "|---" * (windows + 1) + "|"]
     for label, rows in runs.items():
-        cells = ["" if v is None else f"{v:.3f}" for v in window_means(rows, metric, window, windows)]
+        cells = ["" if v is None else f"{v:.3g}" if abs(v) < 1e-3 and v else f"{v:.3f}"
+                 for v in window_means(rows, metric, window, windows)]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines + [""]
 

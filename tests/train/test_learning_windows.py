@@ -59,3 +59,21 @@ def test_against_pools_the_seeds_of_a_setting(tmp_path):
     rows = [line for line in table if line.startswith("| heavy")]
     assert len(rows) == 3 and rows[2] == ("| heavy, mean of 2 seeds | 0.200 / 0.300 = 0.667× | 0.350 / 0.400 = 0.875× "
                        "| 0.275 / 0.350 = 0.786× | 40.0 / 50.0 = 0.8× |")
+
+
+def test_a_metric_a_run_did_not_log_leaves_its_cells_empty(tmp_path):
+    """A metric of newer code (e.g. ``lr``) beside an older run: blank cells, no warning; small values keep
+    their digits."""
+    old = write_run(tmp_path / "old", [0.1, 0.2])
+    new = write_run(tmp_path / "new", [0.1, 0.2])
+    rows = [json.loads(line) for line in (new / "metrics.jsonl").read_text().splitlines()]
+    (new / "metrics.jsonl").write_text("".join(json.dumps({**r, "lr": 1e-4 * (1 - r["frames"] / 200_000)}) + "\n"
+                                               for r in rows))
+    result = subprocess.run(
+        [sys.executable, "-W", "error", "bench/learning_windows.py", f"old={old}", f"new={new}", "--metrics", "lr"],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert "| old |  |  |" in lines
+    assert "| new | 6.25e-05 | 1.25e-05 |" in lines
