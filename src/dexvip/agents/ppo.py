@@ -53,8 +53,7 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
         clip_epsilon=ppo_cfg.clip_epsilon,
         entropy_coeff=ppo_cfg.entropy_coeff,
         critic_coeff=ppo_cfg.critic_coeff,
-        # An enum member under the structured config, its name in a bare one.
-        loss_critic_type=getattr(ppo_cfg.critic_loss, "value", ppo_cfg.critic_loss),
+        loss_critic_type=_choice(ppo_cfg.critic_loss),
         normalize_advantage=bool(ppo_cfg.normalize_advantage),
     )
     # One critic call over the T observations of a row and its final next observation, instead of one over
@@ -70,11 +69,16 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
     return loss, advantage
 
 
+def _choice(value: Any) -> str:
+    """A config choice as a string: an enum member under the structured config, its name in a bare one."""
+    return getattr(value, "value", value)
+
+
 def scheduled_lr(lr: float, schedule: Any, frames: int, total_frames: int) -> float:
     """The learning rate of the update that follows ``frames`` collected frames of a ``total_frames`` run:
     ``lr`` throughout (``constant``), or ``lr * (1 - frames / total_frames)`` (``linear``: ``lr`` at the first
     update, ``lr / iterations`` at the last)."""
-    name = getattr(schedule, "value", schedule)
+    name = _choice(schedule)
     if name == "constant":
         return lr
     if name == "linear":
