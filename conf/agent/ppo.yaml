@@ -27,9 +27,14 @@ ppo:
   epochs: 4
   minibatches: 4
   lr: 5.0e-5
-  # constant (the paper's) or linear: the update after f of the run's total_frames uses lr * (1 - f/total),
-  # falling to 0 by the end (CleanRL's and TorchRL's reference PPO anneal it so).
+  # constant (the paper's); linear: the update after f of the run's total_frames uses lr * (1 - f/total),
+  # falling to 0 by the end (CleanRL's and TorchRL's reference PPO anneal it so); adaptive (rl_games'; the
+  # dexterous hands of IsaacGymEnvs): after an update of mean approximate KL above 2 * lr_kl_target the rate
+  # is divided by lr_factor, below lr_kl_target / 2 multiplied by it, kept between lr_min and lr.
   lr_schedule: constant
+  lr_kl_target: 0.016
+  lr_factor: 1.5
+  lr_min: 1.0e-6
   entropy_coeff: 0.001
   critic_coeff: 0.5
   max_grad_norm: 0.5

@@ -35,7 +35,7 @@ from torchrl.envs import VecNormV2
 from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
-from dexvip.agents.ppo import make_ppo_loss, ppo_update, scheduled_lr
+from dexvip.agents.ppo import lr_after_update, make_ppo_loss, ppo_update, scheduled_lr
 from dexvip.checkpoint import (
     RESUME_KEYS,
     CheckpointError,
@@ -343,6 +343,10 @@ class Trainer:
         # A TransformedEnv's state_dict is its transform's (same keys).
         self.env.transform.load_state_dict(copy.deepcopy(dict(env_state)))
 
+    def _set_lr(self, lr: float) -> None:
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+
     def train(self) -> dict:
         from tqdm import tqdm
 
@@ -383,15 +387,16 @@ class Trainer:
                 if self.bc_term is not None:
                     self._fetch_worker_statistics(collector)  # the demonstrations are normalised as the batch is
                 torch.set_num_threads(cfg.collector.update_threads)
-                lr = scheduled_lr(cfg.agent.ppo.lr, cfg.agent.ppo.lr_schedule, self.frames, cfg.collector.total_frames)
-                for group in self.optimizer.param_groups:
-                    group["lr"] = lr
+                ppo = cfg.agent.ppo
+                lr = scheduled_lr(ppo.lr, ppo.lr_schedule, self.frames, total, self.optimizer.param_groups[0]["lr"])
+                self._set_lr(lr)
                 losses = ppo_update(
-                    self.loss, self.optimizer, batch.to(self.device), cfg.agent.ppo.epochs, minibatch_size,
-                    cfg.agent.ppo.max_grad_norm, auxiliary=self.bc_term,
-                    advantage_per_epoch=cfg.agent.ppo.advantage_per_epoch, max_kl=cfg.agent.ppo.max_kl,
+                    self.loss, self.optimizer, batch.to(self.device), ppo.epochs, minibatch_size, ppo.max_grad_norm,
+                    auxiliary=self.bc_term, advantage_per_epoch=ppo.advantage_per_epoch, max_kl=ppo.max_kl,
                 )
                 losses["lr"] = lr
+                # Into the optimiser, so that a checkpoint keeps an adapted rate for the next update after a resume.
+                self._set_lr(lr_after_update(ppo, lr, losses["kl_approx"]))
                 if self.bc_term is not None:
                     losses["bc_nll"] = self.bc_term.pop_nll()
                     losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -12,7 +13,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from dexvip.agents.models import MOTOR_SHAPES, make_actor_critic
-from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, make_ppo_loss, ppo_update, scheduled_lr
+from dexvip.agents.ppo import LOSS_TERMS, PPOConfigError, lr_after_update, make_ppo_loss, ppo_update, scheduled_lr
 
 PAPER_LR = 5e-5
 RETURNED = (
@@ -72,6 +73,24 @@ def test_the_linear_learning_rate_falls_from_lr_to_lr_over_iterations():
     assert [scheduled_lr(1e-4, "constant", frames, 400) for frames in (0, 300)] == [1e-4, 1e-4]
     with pytest.raises(PPOConfigError, match="lr_schedule"):
         scheduled_lr(1e-4, "cosine", 0, 400)
+
+
+def test_the_adaptive_learning_rate_follows_the_updates_kl_below_the_configured_rate():
+    """lr_schedule=adaptive: divided by the factor after an update of KL above twice the target, multiplied by it
+    below half the target, unchanged between; never above the configured lr nor below lr_min. The other
+    schedules leave the rate as it is."""
+    ppo = SimpleNamespace(lr_schedule="adaptive", lr=1e-4, lr_kl_target=0.01, lr_factor=2.0, lr_min=3e-5)
+    assert lr_after_update(ppo, 1e-4, 0.021) == pytest.approx(5e-5)
+    assert lr_after_update(ppo, 5e-5, 0.021) == pytest.approx(3e-5)  # the floor
+    assert lr_after_update(ppo, 5e-5, 0.02) == 5e-5
+    assert lr_after_update(ppo, 5e-5, 0.005) == 5e-5
+    assert lr_after_update(ppo, 4e-5, 0.0049) == pytest.approx(8e-5)
+    assert lr_after_update(ppo, 8e-5, 0.0049) == pytest.approx(1e-4)  # the ceiling: the configured lr
+    assert scheduled_lr(1e-4, "adaptive", 300, 400, current=5e-5) == 5e-5
+    assert scheduled_lr(1e-4, "adaptive", 0, 400) == 1e-4
+    assert scheduled_lr(1e-4, "adaptive", 0, 400, current=2e-4) == 1e-4  # a resume asking for a lower lr
+    for schedule in ("constant", "linear"):
+        assert lr_after_update(SimpleNamespace(**(vars(ppo) | {"lr_schedule": schedule})), 5e-5, 1.0) == 5e-5
 
 
 def test_shared_encoder_parameters_counted_once():

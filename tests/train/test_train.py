@@ -94,17 +94,25 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_linear_learning_rate_is_what_the_updates_use(tmp_path):
-    """agent.ppo.lr_schedule=linear: each iteration's logged lr is the optimiser's for that update, lr * (1 -
-    frames before it / total frames), and the run differs from the constant rate's only from the second update."""
-    constant, linear = tmp_path / "constant", tmp_path / "linear"
-    results = train_at_once([f"hydra.run.dir={constant}"], [f"hydra.run.dir={linear}", "agent.ppo.lr_schedule=linear"])
-    assert all(result.returncode == 0 for result in results), results[-1].stderr[-2000:]
+def test_a_scheduled_learning_rate_is_what_the_updates_use(tmp_path):
+    """agent.ppo.lr_schedule: each iteration's logged lr is the optimiser's for that update, and the run differs
+    from the constant rate's only from the second update. linear: lr * (1 - frames before it / total frames);
+    adaptive with a KL target below any update's KL: divided by lr_factor after each update, and the rate the
+    last update left is in the checkpoint, for the update after a resume."""
+    constant, linear, adaptive = tmp_path / "constant", tmp_path / "linear", tmp_path / "adaptive"
+    results = train_at_once(
+        [f"hydra.run.dir={constant}"], [f"hydra.run.dir={linear}", "agent.ppo.lr_schedule=linear"],
+        [f"hydra.run.dir={adaptive}", "agent.ppo.lr_schedule=adaptive", "agent.ppo.lr_kl_target=1e-12", "agent.ppo.lr_factor=4"],
+    )
+    assert all(result.returncode == 0 for result in results), [result.stderr[-2000:] for result in results]
     lr = compose_config("experiment=smoke").agent.ppo.lr
     assert [r["lr"] for r in records(constant)] == [lr, lr]
     assert [r["lr"] for r in records(linear)] == pytest.approx([lr, lr / 2])
-    assert data_fields(records(linear)[0]) == data_fields(records(constant)[0])
-    assert load_checkpoint(linear / "checkpoints" / "last.pt")["optimizer"]["param_groups"][0]["lr"] == pytest.approx(lr / 2)
+    assert [r["lr"] for r in records(adaptive)] == pytest.approx([lr, lr / 4])
+    for run in (linear, adaptive):
+        assert data_fields(records(run)[0]) == data_fields(records(constant)[0])
+    last_lr = {run: load_checkpoint(run / "checkpoints" / "last.pt")["optimizer"]["param_groups"][0]["lr"] for run in (linear, adaptive)}
+    assert last_lr == pytest.approx({linear: lr / 2, adaptive: lr / 16})
 
 
 @pytest.mark.parametrize("while_grasped", [False, True])

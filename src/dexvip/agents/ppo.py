@@ -74,16 +74,38 @@ def _choice(value: Any) -> str:
     return getattr(value, "value", value)
 
 
-def scheduled_lr(lr: float, schedule: Any, frames: int, total_frames: int) -> float:
+def scheduled_lr(lr: float, schedule: Any, frames: int, total_frames: int, current: float | None = None) -> float:
     """The learning rate of the update that follows ``frames`` collected frames of a ``total_frames`` run:
-    ``lr`` throughout (``constant``), or ``lr * (1 - frames / total_frames)`` (``linear``: ``lr`` at the first
-    update, ``lr / iterations`` at the last)."""
+    ``lr`` throughout (``constant``), ``lr * (1 - frames / total_frames)`` (``linear``: ``lr`` at the first
+    update, ``lr / iterations`` at the last), or ``current``, the rate the last update left (``adaptive``:
+    ``lr`` before the first update; see ``lr_after_update``)."""
     name = _choice(schedule)
     if name == "constant":
         return lr
     if name == "linear":
         return lr * max(0.0, 1.0 - frames / total_frames)
-    raise PPOConfigError(f"agent.ppo.lr_schedule: unknown schedule {name!r} (constant or linear)")
+    if name == "adaptive":
+        return lr if current is None else min(current, lr)
+    raise PPOConfigError(f"agent.ppo.lr_schedule: unknown schedule {name!r} (constant, linear or adaptive)")
+
+
+def lr_after_update(ppo_cfg: Any, lr: float, kl: float) -> float:
+    """The rate an update leaves for the next: ``lr`` itself but under ``lr_schedule=adaptive``, where ``kl`` is
+    the update's mean approximate KL.
+
+    The adaptive rule is rl_games' (IsaacGymEnvs' dexterous hands train with it): ``lr / lr_factor`` when the
+    update moved the policy more than ``2 * lr_kl_target``, ``lr * lr_factor`` when less than ``lr_kl_target /
+    2``, else unchanged; here between ``lr_min`` and the configured ``lr`` (never above it), so that it only
+    slows updates that move the policy far, and is otherwise the constant rate. rl_games adapts per epoch;
+    this once per update, from the KL the run logs.
+    """
+    if _choice(ppo_cfg.lr_schedule) != "adaptive":
+        return lr
+    if kl > 2 * ppo_cfg.lr_kl_target:
+        return max(lr / ppo_cfg.lr_factor, ppo_cfg.lr_min)
+    if kl < ppo_cfg.lr_kl_target / 2:
+        return min(lr * ppo_cfg.lr_factor, ppo_cfg.lr)
+    return lr
 
 
 def _root_keys(keys) -> list[str]:
