@@ -250,7 +250,7 @@ class PPOConfig:
     max_kl: Optional[float] = None
     critic_loss: CriticLoss = CriticLoss.l2
     lr_schedule: LRSchedule = LRSchedule.constant
-    # lr_schedule=adaptive (dexvip.agents.ppo.kl_adapted_lr): the KL it steers by, its step factor, its floor.
+    # lr_schedule=adaptive (dexvip.agents.ppo.lr_after_update): the KL it steers by, its step factor, its floor.
     lr_kl_target: float = MISSING
     lr_factor: float = MISSING
     lr_min: float = MISSING
