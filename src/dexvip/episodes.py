@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 from tensordict import TensorDictBase
@@ -68,3 +69,16 @@ def episode_stats(batch: TensorDictBase, window: int) -> EpisodeStats:
         object_index=np.array(rows["object_index"], int),
         terms={k: np.array(v, float) for k, v in terms.items()},
     )
+
+
+def per_object_rates(stats: EpisodeStats, object_names: Sequence[str]) -> dict[str, float]:
+    """Success and lift rate (fractions) of each object that completed an episode in ``stats``, keyed
+    ``success_rate/<object>`` and ``lift_rate/<object>``; ``object_names`` in the env's object order. On a set
+    of several objects the overall rate hides which objects the policy grasps."""
+    rates = {}
+    for index, name in enumerate(object_names):
+        mine = stats.object_index == index
+        if mine.any():
+            rates[f"success_rate/{name}"] = float(stats.success[mine].mean())
+            rates[f"lift_rate/{name}"] = float(stats.lifted[mine].mean())
+    return rates

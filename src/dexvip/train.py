@@ -51,7 +51,7 @@ from dexvip.config import CollectorBackend, CriticInputs, register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
 from dexvip.envs.noise import true_state_key
-from dexvip.episodes import episode_stats
+from dexvip.episodes import episode_stats, per_object_rates
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 from dexvip.ray_collection import make_ray_collector, worker0_env_state
@@ -459,6 +459,7 @@ class Trainer:
             "episode_reward": float(stats.reward.mean()) if n else float("nan"),
             "success_rate": float(stats.success.mean()) if n else 0.0,
             "lift_rate": float(stats.lifted.mean()) if n else 0.0,
+            **per_object_rates(stats, self.env.base_env.object_names),
             "grasp_step_rate": float(nxt["grasped"].float().mean()),
             "touch_fraction": float(nxt["touch_fraction"].mean()),
             **({"noise_scale": float(nxt["noise_scale"].mean())} if "noise_scale" in nxt.keys() else {}),

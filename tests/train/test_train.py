@@ -75,6 +75,9 @@ def test_smoke_run_writes_metrics_checkpoint_and_summary(tmp_path):
     for key in ("fps", "episode_reward", "success_rate", "lift_rate", "loss_objective", "loss_critic",
                 "kl_approx", "clip_fraction", "explained_variance", "reward_succ", "reward_aff", "reward_pose"):
         assert key in rows[-1], key
+    # One object: its own rates are the overall ones.
+    assert rows[-1]["success_rate/mug_standin"] == rows[-1]["success_rate"]
+    assert rows[-1]["lift_rate/mug_standin"] == rows[-1]["lift_rate"]
     state = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert state["frames"] == 400 and state["iteration"] == 2
     assert state["config"]["seed"] == 0 and "env_transform" in state and "optimizer" in state
