@@ -92,6 +92,9 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "advantage_per_epoch": bool(cfg.agent.ppo.advantage_per_epoch),
         "max_kl": cfg.agent.ppo.max_kl,
         "critic_loss": choice_name(cfg.agent.ppo.critic_loss),
+        "lr": cfg.agent.ppo.lr,
+        "lr_schedule": choice_name(cfg.agent.ppo.lr_schedule),
+        "lr_adaptive": {key: cfg.agent.ppo[key] for key in ("lr_kl_target", "lr_factor", "lr_min")},
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
         "overrides": list(overrides),
@@ -117,6 +120,13 @@ def log_run_header(run: dict) -> None:
              ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise)
     log.info("critic=%s: critic_inputs=%s, max_kl=%s, critic_loss=%s", run["critic"], run["critic_inputs"],
              run["max_kl"], run["critic_loss"])
+    steering = ""
+    if run["lr_schedule"] == "adaptive":
+        adaptive = run["lr_adaptive"]
+        steering = (" (divided by {lr_factor:g} after an update of mean KL above {above:g}, multiplied below "
+                    "{below:g}, floor {lr_min:g})").format(above=2 * adaptive["lr_kl_target"],
+                                                           below=adaptive["lr_kl_target"] / 2, **adaptive)
+    log.info("learning rate %g, lr_schedule=%s%s", run["lr"], run["lr_schedule"], steering)
     log.info("speed=%s: noslip_iterations=%d; PPO %d epochs, advantage %s", run["speed"],
              run["noslip_iterations"], run["ppo_epochs"], "at every epoch" if run["advantage_per_epoch"] else "once per batch")
     if run["experiment"]:

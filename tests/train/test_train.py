@@ -158,6 +158,17 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}, critic_loss=l2" in caplog.text
 
 
+@pytest.mark.parametrize("schedule, printed", [
+    ("constant", "learning rate 0.0001, lr_schedule=constant\n"),
+    ("adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of mean KL above "
+                 "0.032, multiplied below 0.008, floor 1e-06)\n")])
+def test_the_run_header_names_the_learning_rate_schedule(caplog, schedule, printed):
+    cfg = compose_config("experiment=quickstart", f"agent.ppo.lr_schedule={schedule}")
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(cfg, "quickstart"))
+    assert printed in caplog.text
+
+
 @pytest.mark.slow
 def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
