@@ -70,6 +70,21 @@ def test_a_checkpoint_from_before_the_speed_group_loads_with_plain_settings(trai
     assert cfg.env.physics.noslip_iterations == 20
 
 
+def test_a_checkpoint_from_before_a_learner_setting_existed_is_evaluated(trained, tmp_path):
+    """agent.ppo's settings shape training, not the policy: a checkpoint without the adaptive learning rate's
+    (no schema default) loads and acts like the one with them."""
+    from dexvip.evaluation.policies import load_policy
+
+    state = torch.load(trained.checkpoint_path, map_location="cpu", weights_only=False)
+    for key in ("lr_kl_target", "lr_factor", "lr_min"):
+        state["config"]["agent"]["ppo"].pop(key)
+    torch.save(state, older := tmp_path / "older.pt")
+    cfg, policy, _, _ = load_policy(older)
+    _, current, _, _ = load_policy(trained.checkpoint_path)
+    assert OmegaConf.is_missing(cfg.agent.ppo, "lr_kl_target") and cfg.agent.ppo.lr == trained.cfg.agent.ppo.lr
+    assert all(torch.equal(a, b) for a, b in zip(policy.actor.state_dict().values(), current.actor.state_dict().values()))
+
+
 def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     result = subprocess.run(

@@ -85,7 +85,9 @@ def load_policy(
     try:
         # On the current schema, so fields added since the run was trained take their defaults.
         cfg = OmegaConf.merge(OmegaConf.structured(Config), state["config"])
-        missing = sorted(OmegaConf.missing_keys(cfg))
+        # The learner's settings (agent.ppo) do not change how the policy acts: those added since the run was
+        # trained may stay unset.
+        missing = sorted(key for key in OmegaConf.missing_keys(cfg) if not key.startswith("agent.ppo."))
         if missing:
             written = f" ({state['code_version']}; evaluate it there)" if state.get("code_version") else ""
             raise CheckpointError(
