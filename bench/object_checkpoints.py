@@ -5,7 +5,7 @@
 
 For every ``<run>/checkpoints/frames_*.pt`` it runs ``python -m dexvip.evaluate`` on ``--episodes`` episodes of
 the object (the test yaws, no stability test, noise as trained unless ``--noise``) into
-``<out>/<label>_<frames>[_under_<noise>]/``, skipping those already there (rerun after an interruption), then
+``<out>/<label>_<frames>[_under_<noise>]/`` (from ``--from`` frames on), skipping those already there (rerun after an interruption), then
 prints a table: success % (lift %) per run and checkpoint.
 """
 
@@ -37,12 +37,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--noise", default=None, help="evaluate under this noise instead of the run's own")
+    parser.add_argument("--from", type=int, default=0, dest="start",
+                        help="only checkpoints at or after this many frames (e.g. those a resumed copy added)")
     args = parser.parse_args(argv)
     table: dict[str, dict[int, str]] = {}
     for spec in args.runs:
         label, run_dir = spec.split("=", 1)
         for checkpoint in sorted(Path(run_dir, "checkpoints").glob("frames_*.pt")):
             frames = int(checkpoint.stem.split("_")[1])
+            if frames < args.start:
+                continue
             out_dir = evaluation_dir(args.out, label, frames, args.noise)
             if not (out_dir / "results.json").is_file():
                 evaluate(checkpoint, args.object_name, args.episodes, args.noise, out_dir)
