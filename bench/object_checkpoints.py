@@ -3,10 +3,10 @@
     python bench/object_checkpoints.py --object cup_standin --out results/noise_heavy/cup_checkpoints \
         "heavy_s0_adaptive=outputs/sweeps/noise_seeds_asym_lr_adaptive/noise_heavy-seed0" ... [--noise none]
 
-For every ``<run>/checkpoints/frames_*.pt`` it runs ``python -m dexvip.evaluate`` on ``--episodes`` episodes of
-the object (the test yaws, no stability test, noise as trained unless ``--noise``) into
-``<out>/<label>_<frames>[_under_<noise>]/`` (from ``--from`` frames on), skipping those already there (rerun after an interruption), then
-prints a table: success % (lift %) per run and checkpoint.
+For every ``<run>/checkpoints/frames_*.pt`` (from ``--from`` frames on) it runs ``python -m dexvip.evaluate`` on
+``--episodes`` episodes of the object (the test yaws, no stability test, noise as trained unless ``--noise``)
+into ``<out>/<label>_<frames>[_under_<noise>]/``, skipping those already there (rerun after an interruption),
+then prints a table: success % (lift %) per run and checkpoint.
 """
 
 from __future__ import annotations
