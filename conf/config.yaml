@@ -30,6 +30,11 @@ device: cpu
 # true: continue this run dir's checkpoints/last.pt (an error if there is none); auto: continue it if there is
 # one, else start a new run (a sweep job requeued or started for the first time); false: a new run.
 resume: false
+# A checkpoint of another run (its checkpoints/last.pt or frames_<n>.pt) whose weights, optimiser state (an
+# adapted learning rate too) and observation statistics a new run starts from, e.g. a noise-free policy trained
+# on under noise=heavy; the new run counts its frames from 0 and draws its own random numbers (seed). A run that
+# resumes its own checkpoint ignores it. null: from scratch.
+init_from: null
 # A checkpoint (checkpoints/last.pt) at every multiple of this many collected frames, and at the end.
 checkpoint_interval: 100000
 # Also keep the newest k periodic checkpoints under their frame counts (checkpoints/frames_<n>.pt; 0: none),

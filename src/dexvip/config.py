@@ -334,6 +334,8 @@ class Config:
     # else start a new run (a requeued sweep job); false: a new run. A bool or the string "auto" (the command
     # line's resume=true parses as a bool); dexvip.validation refuses any other string.
     resume: bool | str = False
+    # Another run's checkpoint a new run starts from (weights, optimiser, observation statistics); null: none.
+    init_from: Optional[str] = None
     checkpoint_interval: int = MISSING
     checkpoints_kept: int = 0
     env: EnvConfig = field(default_factory=EnvConfig)

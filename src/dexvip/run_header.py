@@ -97,6 +97,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "lr_adaptive": {key: cfg.agent.ppo[key] for key in ("lr_kl_target", "lr_factor", "lr_min")},
         "seed": cfg.seed,
         "total_frames": cfg.collector.total_frames,
+        "init_from": cfg.init_from,
         "overrides": list(overrides),
         "code_version": paths.code_version(),
     }

@@ -35,7 +35,7 @@ from torchrl.envs import VecNormV2
 from dexvip import paths
 from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
-from dexvip.agents.ppo import lr_after_update, make_ppo_loss, ppo_update, scheduled_lr
+from dexvip.agents.ppo import lr_after_update, make_ppo_loss, ppo_update, scheduled_lr, transferred_weights
 from dexvip.checkpoint import (
     RESUME_KEYS,
     CheckpointError,
@@ -51,6 +51,7 @@ from dexvip.config import CollectorBackend, CriticInputs, register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
 from dexvip.envs.noise import true_state_key
+from dexvip.envs.normalization import transferred_state
 from dexvip.episodes import episode_stats, per_object_rates
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
@@ -179,6 +180,8 @@ class Trainer:
             self._restore(state)
             # A copy: VecNormV2 adopts the loaded tensors and updates them in place.
             self._resume_env_state = copy.deepcopy(state["env_transform"])
+        elif cfg.init_from:
+            self._start_from(Path(cfg.init_from))
         # What the collectors and the evaluation after training run: the actor on the CPU, where the envs
         # are, whatever the learner's device; ``_push_weights`` refreshes it after each update.
         self.collection_actor = copy.deepcopy(self.actor).to("cpu")
@@ -261,6 +264,32 @@ class Trainer:
         np.random.set_state(state["rng"]["numpy"])
         random.setstate(state["rng"]["python"])
         log.info("resumed from %s at %d frames (iteration %d)", self.checkpoint_path, self.frames, self.iteration)
+
+    def _start_from(self, path: Path) -> None:
+        """A new run from another run's checkpoint (``init_from``): its actor-critic, optimiser and observation
+        statistics (``transferred_state``: the noise-free copies a true-state critic reads start from the
+        observations' statistics of a run without them); frames, RNG and the noise ramp start anew."""
+        try:
+            state = load_checkpoint(path)
+            check_compatible(state, self.cfg.obs.name, path)
+            check_complete(state, ("loss", "optimizer", "env_transform", "frames", "config"), path)
+        except CheckpointError as error:
+            raise CheckpointError(f"init_from: {error}") from None
+        try:
+            self.loss.load_state_dict(transferred_weights(state["loss"], self.loss))
+            self.optimizer.load_state_dict(state["optimizer"])
+            env_state = transferred_state(state["env_transform"], self.env.transform)
+            self.env.transform.load_state_dict(env_state)
+        except (RuntimeError, KeyError, ValueError) as error:
+            raise CheckpointError(
+                f"init_from={path}: does not match this run's model or observations: {str(error).splitlines()[0]}"
+            ) from None
+        # Applied again once the collector exists, and sent to every collector process, as for a resume.
+        self._resume_env_state = copy.deepcopy(env_state)
+        source = state["config"]
+        log.info("init_from=%s: the weights, optimiser and observation statistics of a run of method=%s "
+                 "noise=%s at %d frames; this run counts its frames from 0", path, source["method"]["name"],
+                 source["noise"]["name"], state["frames"])
 
     def save(self) -> None:
         save_checkpoint(

@@ -69,6 +69,34 @@ def make_ppo_loss(actor: ProbabilisticActor, critic: TensorDictModule, ppo_cfg: 
     return loss, advantage
 
 
+# The loss's critic of a true-state value (``ValueOverTrueState``) holds the value head under this name.
+_VALUE_HEAD = "critic_network_params.value_head."
+_CRITIC = "critic_network_params."
+
+
+def transferred_weights(source: dict[str, torch.Tensor], loss: ClipPPOLoss) -> dict[str, torch.Tensor]:
+    """The state dict of ``loss`` with the weights of ``source`` (another run's loss state) whose critic may read
+    other inputs: the value head alone (the paper's critic, a run without noise) and the value head inside
+    ``ValueOverTrueState`` hold the same weights under two names, and that wrapper's encoder is the actor's
+    (the same tensors), so it takes the actor's weights. A weight found under neither name raises ``KeyError``."""
+    target = loss.state_dict(keep_vars=True)
+    transferred = {}
+    for key, value in target.items():
+        if key.startswith(_VALUE_HEAD):
+            alias = _CRITIC + key.removeprefix(_VALUE_HEAD)
+        elif key.startswith(_CRITIC):
+            alias = _VALUE_HEAD + key.removeprefix(_CRITIC)
+        else:
+            alias = key
+        shared = [other for other, tensor in target.items() if other in source and other != key
+                  and tensor.data_ptr() == value.data_ptr()]
+        name = key if key in source else alias if alias in source else shared[0] if shared else None
+        if name is None:
+            raise KeyError(f"weights of {key}")
+        transferred[key] = source[name]
+    return transferred
+
+
 def _choice(value: Any) -> str:
     """A config choice as a string: an enum member under the structured config, its name in a bare one."""
     return getattr(value, "value", value)

@@ -13,7 +13,9 @@ from __future__ import annotations
 import math
 
 from tensordict import TensorDict, TensorDictBase
-from torchrl.envs import VecNormV2
+from torchrl.envs import Compose, VecNormV2
+
+from dexvip.envs.noise import TRUE_STATE_PREFIX
 
 
 class BatchVecNorm(VecNormV2):
@@ -54,3 +56,40 @@ class BatchVecNorm(VecNormV2):
             loc = loc / bias_correction
             normalised[key] = (value - loc) / var.sqrt().clamp_min(self.eps)
         return TensorDict(normalised, batch_size=data.batch_size)
+
+
+# How ``VecNormV2`` names a key's statistics in its state dict (``loc.-|-.joint_pos``).
+_STATISTIC_SEPARATOR = ".-|-."
+
+
+def transferred_state(source: dict, target: Compose) -> dict:
+    """The state dict of ``target`` (an env's transforms) with another run's observation statistics: those of
+    the ``VecNormV2`` in ``source`` (the ``env_transform`` of that run's checkpoint), key by key. A noise-free
+    copy the target normalises (``true_<key>``, for a true-state critic) that the source has no statistics of
+    takes the source's ``<key>``: a run without noise observed the true state. Every other transform keeps the
+    target's own state (a noise ramp starts anew), and statistics the target has no key for are left out. A key
+    the target normalises that the source has no statistics of raises ``KeyError`` naming it."""
+    state = target.state_dict()
+    source_prefix = _normaliser_prefix(source)
+    target_prefix = _normaliser_prefix(state)
+    if source_prefix is None or target_prefix is None:
+        raise KeyError("no observation normaliser in " + ("the checkpoint" if source_prefix is None else "this run"))
+    statistics = source[source_prefix + "_extra_state"]
+    transferred = {}
+    for name in state[target_prefix + "_extra_state"]:
+        kind, key = name.split(_STATISTIC_SEPARATOR, 1)
+        fallback = f"{kind}{_STATISTIC_SEPARATOR}{key.removeprefix(TRUE_STATE_PREFIX)}"
+        if name not in statistics and fallback not in statistics:
+            raise KeyError(f"statistics of observation {key!r}")
+        transferred[name] = statistics[name if name in statistics else fallback].clone()
+    state[target_prefix + "_extra_state"] = transferred
+    state[target_prefix + "initialized"] = source[source_prefix + "initialized"].clone()
+    return state
+
+
+def _normaliser_prefix(state: dict) -> str | None:
+    """The state-dict prefix (``transforms.<i>.``) of the observation normaliser in a ``Compose``'s state."""
+    for name, value in state.items():
+        if name.endswith("._extra_state") and isinstance(value, dict) and any(_STATISTIC_SEPARATOR in k for k in value):
+            return name.removesuffix("_extra_state")
+    return None
