@@ -4,6 +4,8 @@ defaults:
   - env: adroit_table
   - obs: state
   - objects: quick
+  # Which object each training episode gets.
+  - object_sampling: uniform
   - noise: none
   # After the noise: how it starts in training (the paper's full noise, or a curriculum).
   - noise_schedule: full

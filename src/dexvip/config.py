@@ -166,6 +166,16 @@ class NoiseScheduleConfig:
 
 
 @dataclasses.dataclass
+class ObjectSamplingConfig:
+    """Which object each training episode gets (``conf/object_sampling/``): ``uniform`` or ``balanced``
+    (drawn with weight ``1 - success + smoothing``, the success an exponential mean over ``episodes`` episodes)."""
+
+    name: str = MISSING
+    episodes: int = 100
+    smoothing: float = 0.5
+
+
+@dataclasses.dataclass
 class ShapingConfig:
     """Which shaping the run adds to its method's reward (``conf/shaping/``; the weights it sets are in ``reward``)."""
 
@@ -343,6 +353,7 @@ class Config:
     objects: ObjectsConfig = field(default_factory=ObjectsConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     noise_schedule: NoiseScheduleConfig = field(default_factory=NoiseScheduleConfig)
+    object_sampling: ObjectSamplingConfig = field(default_factory=ObjectSamplingConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     shaping: ShapingConfig = field(default_factory=ShapingConfig)
     method: MethodConfig = field(default_factory=MethodConfig)

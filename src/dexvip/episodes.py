@@ -73,12 +73,15 @@ def episode_stats(batch: TensorDictBase, window: int) -> EpisodeStats:
 
 def per_object_rates(stats: EpisodeStats, object_names: Sequence[str]) -> dict[str, float]:
     """Success and lift rate (fractions) of each object that completed an episode in ``stats``, keyed
-    ``success_rate/<object>`` and ``lift_rate/<object>``; ``object_names`` in the env's object order. On a set
-    of several objects the overall rate hides which objects the policy grasps."""
+    ``success_rate/<object>`` and ``lift_rate/<object>``, and its share of the completed episodes
+    (``episode_share/<object>``: a third each on three objects drawn uniformly, more for those
+    ``object_sampling=balanced`` favours); ``object_names`` in the env's object order. On a set of several
+    objects the overall rate hides which objects the policy grasps."""
     rates = {}
     for index, name in enumerate(object_names):
         mine = stats.object_index == index
         if mine.any():
             rates[f"success_rate/{name}"] = float(stats.success[mine].mean())
             rates[f"lift_rate/{name}"] = float(stats.lifted[mine].mean())
+            rates[f"episode_share/{name}"] = float(mine.mean())
     return rates

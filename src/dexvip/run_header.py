@@ -81,6 +81,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "action_mode": action_mode_name(cfg.env),
         "obs": cfg.obs.name,
         "affordance": cfg.obs.affordance,
+        "object_sampling": {key: cfg.object_sampling[key] for key in ("name", "episodes", "smoothing")},
         "noise": cfg.noise.name,
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
@@ -117,8 +118,13 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])
     elif noise != "none" and run["noise_ramp_success"]:
         noise += " (rising from 0 as training success goes from {:g} to {:g})".format(*run["noise_ramp_success"])
-    log.info("world: objects %s; action_mode=%s obs=%s affordance=%s noise=%s",
-             ", ".join(run["objects"]), run["action_mode"], run["obs"], run["affordance"], noise)
+    sampling = run["object_sampling"]
+    objects = "object_sampling=" + sampling["name"]
+    if sampling["name"] == "balanced":
+        objects += " (each episode's object drawn with weight 1 - its training success (mean of horizon {episodes} " \
+                   "episodes) + {smoothing:g})".format(**sampling)
+    log.info("world: objects %s, %s; action_mode=%s obs=%s affordance=%s noise=%s", ", ".join(run["objects"]),
+             objects, run["action_mode"], run["obs"], run["affordance"], noise)
     log.info("critic=%s: critic_inputs=%s, max_kl=%s, critic_loss=%s", run["critic"], run["critic_inputs"],
              run["max_kl"], run["critic_loss"])
     steering = ""

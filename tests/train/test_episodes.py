@@ -14,8 +14,9 @@ def _stats(success, lifted, objects) -> EpisodeStats:
 def test_per_object_rates_split_success_and_lift_by_the_episodes_object():
     stats = _stats(success=[1, 0, 1, 1, 0], lifted=[1, 0, 0, 1, 0], objects=[0, 0, 2, 2, 2])
     rates = per_object_rates(stats, ["cup", "knob", "bulb"])
-    assert rates == {"success_rate/cup": 0.5, "lift_rate/cup": 0.5,
-                     "success_rate/bulb": pytest.approx(2 / 3), "lift_rate/bulb": pytest.approx(1 / 3)}
+    assert rates == {"success_rate/cup": 0.5, "lift_rate/cup": 0.5, "episode_share/cup": 0.4,
+                     "success_rate/bulb": pytest.approx(2 / 3), "lift_rate/bulb": pytest.approx(1 / 3),
+                     "episode_share/bulb": 0.6}
 
 
 def test_per_object_rates_of_a_batch_without_finished_episodes_are_empty():

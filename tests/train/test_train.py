@@ -169,6 +169,30 @@ def test_the_run_header_names_the_learning_rate_schedule(caplog, schedule, print
     assert printed in caplog.text
 
 
+@pytest.mark.parametrize("sampling, printed", [
+    ("uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
+    ("balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with weight 1 - its "
+                 "training success (mean of horizon 100 episodes) + 0.5); action_mode")])
+def test_the_run_header_names_the_object_sampling(caplog, sampling, printed):
+    cfg = compose_config("experiment=quickstart", f"object_sampling={sampling}")
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(cfg, "quickstart"))
+    assert printed in caplog.text
+
+
+def test_a_balanced_run_checkpoints_each_objects_success_for_its_resume(tmp_path):
+    overrides = ("experiment=smoke", "objects=quick", "object_sampling=balanced", "eval.after_training=false")
+    trainer = Trainer(compose_config(*overrides), tmp_path)
+    (rates,) = [name for name in trainer.env.transform.state_dict() if name.endswith(".success_rate")]
+    trainer.env.transform.state_dict()[rates].copy_(torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64))
+    trainer.frames = 200
+    trainer.save()
+    trainer.close()
+    resumed = Trainer(compose_config(*overrides, "resume=true"), tmp_path)
+    assert resumed.env.transform.state_dict()[rates].tolist() == [0.25, 0.5, 0.75]
+    resumed.close()
+
+
 @pytest.mark.slow
 def test_resumed_run_continues_exactly_like_an_uninterrupted_one(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"

@@ -12,6 +12,7 @@ from dexvip.config import CriticInputs
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
 from dexvip.envs.normalization import BatchVecNorm
+from dexvip.envs.object_sampling import make_object_sampler
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.objects.library import stands_for
 from dexvip.sim.world import choice_name, load_assets, make_world
@@ -84,9 +85,11 @@ def make_env(
     """
     # The noise transforms draw from this process's torch RNG (a collector process starts unseeded).
     torch.manual_seed(seed)
+    base = make_base_env(cfg, worlds, seed, physics_threads=physics_threads)
     env = TransformedEnv(
-        make_base_env(cfg, worlds, seed, physics_threads=physics_threads),
-        make_env_transforms(cfg, normalize, training_frames_per_step=worlds * cfg.collector.workers),
+        base,
+        make_env_transforms(cfg, normalize, training_frames_per_step=worlds * cfg.collector.workers,
+                            training_objects=len(base.object_names)),
     )
     if transform_state is not None:
         env.transform.load_state_dict(transform_state)
@@ -106,15 +109,24 @@ def true_state_keys(cfg) -> list[str]:
 
 
 def make_env_transforms(
-    cfg, normalize: bool, training_frames_per_step: int | None = None, true_state: bool = True
+    cfg,
+    normalize: bool,
+    training_frames_per_step: int | None = None,
+    true_state: bool = True,
+    training_objects: int | None = None,
 ) -> Compose:
-    """The transforms ``make_env`` puts on its base env (noise-free copies for a true-state critic, noise,
-    normalisation, episode reward and length), for envs built around ``make_base_env`` directly (evaluation:
-    rescaled or reweighted objects, in process). A training env passes ``training_frames_per_step`` (training
-    frames per step of this env), which ``noise.ramp_frames`` counts in; without it there is no curriculum and the
-    noise is full. ``true_state=False`` leaves out the noise-free copies (evaluation: only the actor runs)."""
+    """The transforms ``make_env`` puts on its base env (the object sampling of ``object_sampling``, noise-free
+    copies for a true-state critic, noise, normalisation, episode reward and length), for envs built around
+    ``make_base_env`` directly (evaluation: rescaled or reweighted objects, in process). A training env passes
+    ``training_frames_per_step`` (training frames per step of this env), which ``noise.ramp_frames`` counts in,
+    and ``training_objects`` (its object count); without them there is no curriculum, the noise is full and
+    objects are drawn as the caller selects them. ``true_state=False`` leaves out the noise-free copies
+    (evaluation: only the actor runs)."""
+    sampler = (make_object_sampler(cfg.object_sampling, training_objects, cfg.eval.success_window)
+               if training_frames_per_step is not None and training_objects else None)
+    transforms = [sampler] if sampler is not None else []
     copied = true_state_keys(cfg) if true_state else []
-    transforms = [true_state_copy(copied)] if copied else []
+    transforms += [true_state_copy(copied)] if copied else []
     transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
                                         success_window=cfg.eval.success_window)
     if normalize:

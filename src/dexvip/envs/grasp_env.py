@@ -112,6 +112,11 @@ class GraspEnv(EnvBase):
     def object_names(self) -> tuple[str, ...]:
         return self._tasks[0].objects.names
 
+    def set_object_weights(self, weights) -> None:
+        """Every world's probability of each object for the episodes it samples next (``None``: uniform)."""
+        for task in self._tasks:
+            task.set_object_weights(weights)
+
     def _pack(self) -> dict:
         """Stack the worlds' latest observations into tensors (one conversion per key, not per world)."""
         last = self._last

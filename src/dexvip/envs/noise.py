@@ -54,6 +54,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import RenameTransform, Transform
 
+from dexvip.envs.episode_success import GraspedRuns
 from dexvip.errors import UserError
 
 OBS_TYPES = ("state", "visual")
@@ -157,35 +158,25 @@ class SuccessNoiseRamp(_NoiseSchedule):
         self.low, self.high, self.episodes, self.window = float(low), float(high), int(episodes), int(window)
         self.register_buffer("success_rate", torch.zeros((), dtype=torch.float64))
         self.register_buffer("level", torch.zeros((), dtype=torch.float64))
-        # Each world's current run of grasped steps; not persistent: a resumed run starts new episodes.
-        self._grasped_steps: torch.Tensor | None = None
+        self._runs = GraspedRuns(window)
 
     @property
     def scale(self) -> float:
         return float(self.level)
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        reset = tensordict.get("_reset", None) if tensordict is not None else None
-        if self._grasped_steps is not None and reset is not None:
-            self._grasped_steps = torch.where(reset.reshape(self._grasped_steps.shape), 0, self._grasped_steps)
-        else:
-            self._grasped_steps = None
+        self._runs.reset(tensordict)
         return super()._reset(tensordict, tensordict_reset)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        grasped = next_tensordict.get("grasped").reshape(-1)
-        steps = self._grasped_steps if self._grasped_steps is not None else torch.zeros(grasped.shape, dtype=torch.long)
-        steps = torch.where(grasped, steps + 1, 0)
-        done = next_tensordict.get("done").reshape(-1)
+        done, succeeded = self._runs.step(next_tensordict)
         if done.any():
             rate = float(self.success_rate)
-            for success in (steps[done] >= self.window).tolist():
+            for success in succeeded.tolist():
                 rate += (float(success) - rate) / self.episodes
             self.success_rate.fill_(rate)
             earned = min(1.0, max(0.0, (rate - self.low) / (self.high - self.low)))
             self.level.fill_(max(float(self.level), earned))
-            steps = torch.where(done, 0, steps)
-        self._grasped_steps = steps
         return self._write_scale(next_tensordict)
 
 

@@ -162,6 +162,7 @@ class GraspTask(composer.Task):
         self.set_timesteps(control_timestep=config.control_timestep, physics_timestep=config.physics_timestep)
         self._quantities: StepQuantities | None = None
         self._object_index_override: int | None = None
+        self._object_weights: np.ndarray | None = None
         self._yaw_override: float | None = None
         self._vision = (
             EgocentricVision(self._hand.egocentric_camera, config.image_size, config.affordance_splat_radius)
@@ -263,9 +264,23 @@ class GraspTask(composer.Task):
         self._object_index_override = object_index
         self._yaw_override = yaw
 
+    def set_object_weights(self, weights: np.ndarray | None) -> None:
+        """The probability of each object (index order) for sampled episodes; ``None``: uniform (one
+        ``randint`` draw, so a run that never sets weights draws what it always did)."""
+        if weights is not None:
+            weights = np.asarray(weights, dtype=np.float64)
+            if weights.shape != (len(self._objects.names),) or (weights < 0).any() or not np.isclose(weights.sum(), 1.0):
+                raise ValueError(f"object weights must be {len(self._objects.names)} probabilities, got {weights}")
+        self._object_weights = weights
+
     def initialize_episode(self, physics, random_state):
         n = len(self._objects.names)
-        index = self._object_index_override if self._object_index_override is not None else random_state.randint(n)
+        if self._object_index_override is not None:
+            index = self._object_index_override
+        elif self._object_weights is not None:
+            index = int(random_state.choice(n, p=self._object_weights))
+        else:
+            index = random_state.randint(n)
         low, high = np.deg2rad(self._config.yaw_range_deg)
         yaw = self._yaw_override if self._yaw_override is not None else random_state.uniform(low, high)
         self._objects.activate(physics, index)
