@@ -158,25 +158,16 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}, critic_loss=l2" in caplog.text
 
 
-@pytest.mark.parametrize("schedule, printed", [
-    ("constant", "learning rate 0.0001, lr_schedule=constant\n"),
-    ("adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of mean KL above "
-                 "0.032, multiplied below 0.008, floor 1e-06)\n")])
-def test_the_run_header_names_the_learning_rate_schedule(caplog, schedule, printed):
-    cfg = compose_config("experiment=quickstart", f"agent.ppo.lr_schedule={schedule}")
+@pytest.mark.parametrize("override, printed", [
+    ("agent.ppo.lr_schedule=constant", "learning rate 0.0001, lr_schedule=constant\n"),
+    ("agent.ppo.lr_schedule=adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of "
+                                       "mean KL above 0.032, multiplied below 0.008, floor 1e-06)\n"),
+    ("object_sampling=uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
+    ("object_sampling=balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with "
+                                 "weight 1 - its training success (mean of horizon 100 episodes) + 0.5); action_mode")])
+def test_the_run_header_names_the_learning_rate_schedule_and_the_object_sampling(caplog, override, printed):
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
-        log_run_header(describe_run(cfg, "quickstart"))
-    assert printed in caplog.text
-
-
-@pytest.mark.parametrize("sampling, printed", [
-    ("uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
-    ("balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with weight 1 - its "
-                 "training success (mean of horizon 100 episodes) + 0.5); action_mode")])
-def test_the_run_header_names_the_object_sampling(caplog, sampling, printed):
-    cfg = compose_config("experiment=quickstart", f"object_sampling={sampling}")
-    with caplog.at_level(logging.INFO, logger="dexvip.train"):
-        log_run_header(describe_run(cfg, "quickstart"))
+        log_run_header(describe_run(compose_config("experiment=quickstart", override), "quickstart"))
     assert printed in caplog.text
 
 
