@@ -168,9 +168,10 @@ class NoiseScheduleConfig:
 @dataclasses.dataclass
 class ObjectSamplingConfig:
     """Which object each training episode gets (``conf/object_sampling/``): ``uniform`` or ``balanced``
-    (drawn with weight ``1 - success + smoothing``, the success an exponential mean over ``episodes`` episodes)."""
+    (drawn with weight ``1 - success + smoothing``, the success an exponential mean over ``episodes`` episodes).
+    A run from before the group existed drew uniformly: the default."""
 
-    name: str = MISSING
+    name: str = "uniform"
     episodes: int = 100
     smoothing: float = 0.5
 

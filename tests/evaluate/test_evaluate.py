@@ -58,15 +58,17 @@ def test_evaluate_trainer_writes_results_and_prints_the_summary_line(trained, ev
     assert poses["joint_pos"].shape == (2, 30) and list(poses["object"]) == ["mug_standin", "mug_standin"]
 
 
-def test_a_checkpoint_from_before_the_speed_group_loads_with_plain_settings(trained, tmp_path):
+def test_a_checkpoint_from_before_the_speed_and_object_sampling_groups_loads_with_their_defaults(trained, tmp_path):
     from dexvip.evaluation.policies import load_policy
 
     state = torch.load(trained.checkpoint_path, map_location="cpu", weights_only=False)
     state["config"].pop("speed")
+    state["config"].pop("object_sampling")
     state["config"]["agent"]["ppo"].pop("advantage_per_epoch")
     torch.save(state, older := tmp_path / "older.pt")
     cfg = load_policy(older)[0]
     assert cfg.speed.name == "plain" and cfg.agent.ppo.advantage_per_epoch is True
+    assert cfg.object_sampling.name == "uniform"
     assert cfg.env.physics.noslip_iterations == 20
 
 
