@@ -8,3 +8,4 @@ noise:
   # [low, high] training success rates over which every source rises from 0 to its value (null: off).
   ramp_success: null
   ramp_success_episodes: 200
+  ramp_success_every_object: false

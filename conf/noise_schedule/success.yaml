@@ -12,3 +12,4 @@ noise:
   ramp_frames: null
   ramp_success: [0.1, 0.3]
   ramp_success_episodes: 200
+  ramp_success_every_object: false

@@ -135,6 +135,9 @@ class NoiseConfig:
     # value (an exponential mean over ramp_success_episodes episodes; never falls back). Null: off.
     ramp_success: Optional[list[float]] = None
     ramp_success_episodes: int = 200
+    # With ramp_success: the rate that opens the noise is the lowest of the objects' own (each an exponential
+    # mean over ramp_success_episodes of that object's episodes): the noise waits until every object is grasped.
+    ramp_success_every_object: bool = False
 
 
 @dataclasses.dataclass

@@ -371,6 +371,29 @@ def test_the_success_ramp_opens_as_training_success_rises_and_never_closes():
     assert resumed.scale == 1.0 and float(resumed.success_rate) == float(ramp.success_rate)
 
 
+def test_the_ramp_of_every_object_waits_for_the_least_grasped_object():
+    from dexvip.envs.noise import SuccessNoiseRamp
+
+    ramp = SuccessNoiseRamp(low=0.2, high=0.6, episodes=2, window=1, objects=3)
+
+    def episode(grasped, objects):
+        # One-step episodes of three worlds on ``objects``.
+        n = len(objects)
+        out = ramp._step(None, TensorDict(grasped=torch.tensor(grasped).reshape(n, 1), done=torch.ones(n, 1, dtype=torch.bool),
+                                          object_index=torch.tensor(objects).reshape(n, 1), batch_size=[n]))
+        return out["noise_scale"]
+
+    # Objects 0 and 1 always grasped, object 2 never: the overall rate is 2/3, the noise stays off.
+    for _ in range(6):
+        assert torch.equal(episode([True, True, False], [0, 1, 2]), torch.zeros(3, 1))
+    assert ramp.success_rate.tolist() == pytest.approx([1 - 0.5**6, 1 - 0.5**6, 0.0])
+    # Object 2 grasped once: its rate 0.5, the lowest of the three, opens the noise to (0.5 - 0.2) / 0.4.
+    assert float(episode([True, True, True], [2, 0, 1])[0]) == pytest.approx(0.75)
+    resumed = SuccessNoiseRamp(low=0.2, high=0.6, episodes=2, window=1, objects=3)
+    resumed.load_state_dict(ramp.state_dict())
+    assert resumed.scale == ramp.scale and torch.equal(resumed.success_rate, ramp.success_rate)
+
+
 def test_the_success_ramp_scales_the_sources_and_is_for_training_only():
     from dexvip.envs.noise import SuccessNoiseRamp
 

@@ -163,11 +163,14 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     ("agent.ppo.lr_schedule=adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of "
                                        "mean KL above 0.032, multiplied below 0.008, floor 1e-06)\n"),
     ("object_sampling=uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
+    ("noise=heavy", "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
+    ("noise=heavy noise_schedule=success_every_object",
+     "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3)\n"),
     ("object_sampling=balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with "
                                  "weight 1 - its training success (mean of horizon 100 episodes) + 0.5); action_mode")])
-def test_the_run_header_names_the_learning_rate_schedule_and_the_object_sampling(caplog, override, printed):
+def test_the_run_header_names_the_learning_rate_object_sampling_and_noise_schedule(caplog, override, printed):
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
-        log_run_header(describe_run(compose_config("experiment=quickstart", override), "quickstart"))
+        log_run_header(describe_run(compose_config("experiment=quickstart", *override.split()), "quickstart"))
     assert printed in caplog.text
 
 

@@ -128,7 +128,7 @@ def make_env_transforms(
     copied = true_state_keys(cfg) if true_state else []
     transforms += [true_state_copy(copied)] if copied else []
     transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
-                                        success_window=cfg.eval.success_window)
+                                        success_window=cfg.eval.success_window, objects=training_objects)
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy

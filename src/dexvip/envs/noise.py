@@ -146,17 +146,23 @@ class SuccessNoiseRamp(_NoiseSchedule):
     run continues). Each collector process judges its own worlds' episodes, as each counts its own normaliser
     statistics.
 
+    With ``objects`` (the env's object count), the rate that opens the noise is the lowest of the objects' own
+    success rates, each an exponential mean over that object's episodes: the noise waits until the policy
+    grasps every object (a policy trained under noise before it grasps the hardest one may not learn it at all:
+    results/noise_heavy.md).
+
     Performance-gated noise, as automatic domain randomisation widens its ranges when the policy succeeds: the
     noise comes once a grasp has been found and then stays (the paper trains under full noise throughout)."""
 
-    def __init__(self, low: float, high: float, episodes: int, window: int):
+    def __init__(self, low: float, high: float, episodes: int, window: int, objects: int | None = None):
         if not 0 <= low < high <= 1:
             raise NoiseConfigError(f"noise.ramp_success must be [low, high] with 0 <= low < high <= 1, got [{low}, {high}]")
         if int(episodes) != episodes or episodes < 1:
             raise NoiseConfigError(f"noise.ramp_success_episodes must be a positive integer, got {episodes}")
         super().__init__()
         self.low, self.high, self.episodes, self.window = float(low), float(high), int(episodes), int(window)
-        self.register_buffer("success_rate", torch.zeros((), dtype=torch.float64))
+        self.objects = objects
+        self.register_buffer("success_rate", torch.zeros(() if objects is None else (objects,), dtype=torch.float64))
         self.register_buffer("level", torch.zeros((), dtype=torch.float64))
         self._runs = GraspedRuns(window)
 
@@ -171,10 +177,12 @@ class SuccessNoiseRamp(_NoiseSchedule):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         done, succeeded = self._runs.step(next_tensordict)
         if done.any():
-            rate = float(self.success_rate)
-            for success in succeeded.tolist():
-                rate += (float(success) - rate) / self.episodes
-            self.success_rate.fill_(rate)
+            rates = self.success_rate.view(-1)
+            objects = next_tensordict.get("object_index").reshape(-1)[done].tolist() if self.objects else None
+            for i, success in enumerate(succeeded.tolist()):
+                index = objects[i] if objects is not None else 0
+                rates[index] += (float(success) - rates[index]) / self.episodes
+            rate = float(rates.min())
             earned = min(1.0, max(0.0, (rate - self.low) / (self.high - self.low)))
             self.level.fill_(max(float(self.level), earned))
         return self._write_scale(next_tensordict)
@@ -363,7 +371,9 @@ class TrackingNoise(_RampedNoise, Transform):
         return _unbounded_specs(observation_spec, self.out_keys)
 
 
-def _training_schedule(noise_cfg: Any, frames_per_step: int | None, success_window: int | None) -> _NoiseSchedule | None:
+def _training_schedule(
+    noise_cfg: Any, frames_per_step: int | None, success_window: int | None, objects: int | None
+) -> _NoiseSchedule | None:
     """The curriculum ``noise_cfg`` asks for in training (``ramp_frames`` or ``ramp_success``), if any."""
     ramp_frames = getattr(noise_cfg, "ramp_frames", None)
     ramp_success = getattr(noise_cfg, "ramp_success", None)
@@ -380,11 +390,19 @@ def _training_schedule(noise_cfg: Any, frames_per_step: int | None, success_wind
         raise NoiseConfigError(f"noise.ramp_success must be [low, high] training success rates, got {list(ramp_success)}")
     if success_window is None:
         raise NoiseConfigError("noise.ramp_success needs the training success window (eval.success_window)")
-    return SuccessNoiseRamp(ramp_success[0], ramp_success[1], noise_cfg.ramp_success_episodes, success_window)
+    every_object = getattr(noise_cfg, "ramp_success_every_object", False)
+    if every_object and not objects:
+        raise NoiseConfigError("noise.ramp_success_every_object needs the training env's object count")
+    return SuccessNoiseRamp(ramp_success[0], ramp_success[1], noise_cfg.ramp_success_episodes, success_window,
+                            objects if every_object else None)
 
 
 def make_noise_transforms(
-    noise_cfg: Any, obs: str, frames_per_step: int | None = None, success_window: int | None = None
+    noise_cfg: Any,
+    obs: str,
+    frames_per_step: int | None = None,
+    success_window: int | None = None,
+    objects: int | None = None,
 ) -> list[Transform]:
     """The noise transforms enabled in ``noise_cfg``, for observation type ``obs`` ("state" or "visual").
 
@@ -395,8 +413,9 @@ def make_noise_transforms(
 
     Training passes ``frames_per_step`` (training frames per step of this env) and ``success_window`` (the
     training success window, steps): with ``noise_cfg.ramp_frames`` set, a :class:`NoiseRamp` then comes first
-    and scales the others; with ``noise_cfg.ramp_success``, a :class:`SuccessNoiseRamp`. Evaluation passes
-    None: full noise.
+    and scales the others; with ``noise_cfg.ramp_success``, a :class:`SuccessNoiseRamp` (per object with
+    ``noise_cfg.ramp_success_every_object``: ``objects`` is the env's object count). Evaluation passes None:
+    full noise.
     """
     if obs not in OBS_TYPES:
         raise NoiseConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
@@ -416,7 +435,7 @@ def make_noise_transforms(
                 freeze_prob=noise_cfg.freeze_prob if freezes else 0.0,
             )
         )
-    ramp = _training_schedule(noise_cfg, frames_per_step, success_window) if transforms else None
+    ramp = _training_schedule(noise_cfg, frames_per_step, success_window, objects) if transforms else None
     if ramp is not None:
         for transform in transforms:
             transform.set_ramp(ramp)
