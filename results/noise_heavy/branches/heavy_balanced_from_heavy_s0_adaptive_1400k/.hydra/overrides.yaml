@@ -1,0 +1,15 @@
+- reward=full
+- noise=heavy
+- noise_schedule=full
+- seed=0
+- init_from=/work/main/outputs/sweeps/noise_seeds_asym_lr_adaptive/noise_heavy-seed0/checkpoints/frames_0001400000.pt
+- resume=auto
+- collector.total_frames=400000
+- collector.workers=1
+- collector.worlds_per_worker=20
+- collector.update_threads=1
+- checkpoint_interval=100000
+- checkpoints_kept=4
+- eval.after_training=false
+- agent.ppo.lr_schedule=adaptive
+- object_sampling=balanced
