@@ -37,3 +37,10 @@ class GraspedRuns:
         succeeded = steps[done] >= self.window
         self._steps = torch.where(done, 0, steps)
         return done, succeeded
+
+
+def update_success_rates(rates: torch.Tensor, indices: list[int], succeeded: list[bool], horizon: int) -> None:
+    """Move each ``rates[indices[i]]`` (an exponential mean of episode success, horizon ``horizon`` episodes)
+    towards the ``i``-th finished episode's outcome, in order."""
+    for index, success in zip(indices, succeeded):
+        rates[index] += (float(success) - rates[index]) / horizon

@@ -54,7 +54,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import RenameTransform, Transform
 
-from dexvip.envs.episode_success import GraspedRuns
+from dexvip.envs.episode_success import GraspedRuns, update_success_rates
 from dexvip.errors import UserError
 
 OBS_TYPES = ("state", "visual")
@@ -177,11 +177,10 @@ class SuccessNoiseRamp(_NoiseSchedule):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         done, succeeded = self._runs.step(next_tensordict)
         if done.any():
-            rates = self.success_rate.view(-1)
-            objects = next_tensordict.get("object_index").reshape(-1)[done].tolist() if self.objects else None
-            for i, success in enumerate(succeeded.tolist()):
-                index = objects[i] if objects is not None else 0
-                rates[index] += (float(success) - rates[index]) / self.episodes
+            rates = self.success_rate.view(-1)  # one rate, or one per object
+            n = int(done.sum())
+            objects = next_tensordict.get("object_index").reshape(-1)[done].tolist() if self.objects else [0] * n
+            update_success_rates(rates, objects, succeeded.tolist(), self.episodes)
             rate = float(rates.min())
             earned = min(1.0, max(0.0, (rate - self.low) / (self.high - self.low)))
             self.level.fill_(max(float(self.level), earned))

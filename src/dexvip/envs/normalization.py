@@ -70,8 +70,8 @@ def transferred_state(source: dict, target: Compose) -> dict:
     target's own state (a noise ramp starts anew), and statistics the target has no key for are left out. A key
     the target normalises that the source has no statistics of raises ``KeyError`` naming it."""
     state = target.state_dict()
-    source_prefix = _normaliser_prefix(source)
-    target_prefix = _normaliser_prefix(state)
+    source_prefix = normaliser_prefix(source)
+    target_prefix = normaliser_prefix(state)
     if source_prefix is None or target_prefix is None:
         raise KeyError("no observation normaliser in " + ("the checkpoint" if source_prefix is None else "this run"))
     statistics = source[source_prefix + "_extra_state"]
@@ -87,7 +87,7 @@ def transferred_state(source: dict, target: Compose) -> dict:
     return state
 
 
-def _normaliser_prefix(state: dict) -> str | None:
+def normaliser_prefix(state: dict) -> str | None:
     """The state-dict prefix (``transforms.<i>.``) of the observation normaliser in a ``Compose``'s state."""
     for name, value in state.items():
         if name.endswith("._extra_state") and isinstance(value, dict) and any(_STATISTIC_SEPARATOR in k for k in value):

@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
-from dexvip.envs.episode_success import GraspedRuns
+from dexvip.envs.episode_success import GraspedRuns, update_success_rates
 from dexvip.errors import UserError
 
 
@@ -57,9 +57,8 @@ class FailureWeightedObjects(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         done, succeeded = self._runs.step(next_tensordict)
         if done.any():
-            objects = next_tensordict.get("object_index").reshape(-1)[done]
-            for index, success in zip(objects.tolist(), succeeded.tolist()):
-                self.success_rate[index] += (float(success) - self.success_rate[index]) / self.episodes
+            objects = next_tensordict.get("object_index").reshape(-1)[done].tolist()
+            update_success_rates(self.success_rate, objects, succeeded.tolist(), self.episodes)
         return next_tensordict
 
 

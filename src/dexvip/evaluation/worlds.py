@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import TransformedEnv, VecNormV2
 
 from dexvip.checkpoint import CheckpointError
+from dexvip.envs.normalization import normaliser_prefix
 from dexvip.metrics import Protocol
 
 
@@ -22,10 +23,9 @@ def observation_stats(transform_state: dict) -> dict | None:
     """The ``VecNormV2`` statistics in an env transform's ``state_dict`` (its extra-state layout: ``loc``, ``var``
     and ``count`` entries per key), or ``None`` if the run had no normaliser; raises if it
     has one that never saw an observation."""
-    found = [value for key, value in transform_state.items()
-             if key.endswith("._extra_state") and isinstance(value, dict) and any(k.startswith("loc") for k in value)]
-    if found:
-        return found[0]
+    prefix = normaliser_prefix(transform_state)
+    if prefix is not None:
+        return transform_state[prefix + "_extra_state"]
     if any(key.endswith("._extra_state") and value == {} for key, value in transform_state.items()):
         raise CheckpointError("the checkpoint's observation normaliser has no statistics (no step was collected)")
     return None
