@@ -13,3 +13,5 @@ noise:
   ramp_success: [0.1, 0.3]
   ramp_success_episodes: 200
   ramp_success_every_object: false
+  # [start, end] frames over which the noise rises at the latest, whatever the success (null: the success alone).
+  ramp_success_deadline: null

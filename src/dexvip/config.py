@@ -138,6 +138,9 @@ class NoiseConfig:
     # With ramp_success: the rate that opens the noise is the lowest of the objects' own (each an exponential
     # mean over ramp_success_episodes of that object's episodes): the noise waits until every object is grasped.
     ramp_success_every_object: bool = False
+    # With ramp_success: [start, end] training frames over which the noise rises at the latest, whatever the
+    # success (null: only the success opens it; a policy that never reaches the low rate trains noise-free).
+    ramp_success_deadline: Optional[list[int]] = None
 
 
 @dataclasses.dataclass

@@ -86,6 +86,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "noise_ramp_frames": list(cfg.noise.ramp_frames) if cfg.noise.ramp_frames else None,
         "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
         "noise_ramp_every_object": bool(cfg.noise.ramp_success_every_object),
+        "noise_ramp_deadline": list(cfg.noise.ramp_success_deadline) if cfg.noise.ramp_success_deadline else None,
         "critic": cfg.critic.name,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "speed": cfg.speed.name,
@@ -119,7 +120,10 @@ def log_run_header(run: dict) -> None:
         noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])
     elif noise != "none" and run["noise_ramp_success"]:
         whose = "every object's training success" if run["noise_ramp_every_object"] else "training success"
-        noise += " (rising from 0 as {} goes from {:g} to {:g})".format(whose, *run["noise_ramp_success"])
+        noise += " (rising from 0 as {} goes from {:g} to {:g}".format(whose, *run["noise_ramp_success"])
+        if run["noise_ramp_deadline"]:
+            noise += ", and over frames {}-{} at the latest".format(*run["noise_ramp_deadline"])
+        noise += ")"
     sampling = run["object_sampling"]
     objects = "object_sampling=" + sampling["name"]
     if sampling["name"] == "balanced":

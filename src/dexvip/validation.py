@@ -135,6 +135,7 @@ RUN_LIMITS: dict[str, Limit] = {
     "noise.ramp_frames": optional(FRAME_SPAN),
     "noise.ramp_success": optional(RATE_SPAN),
     "noise.ramp_success_episodes": at_least(1),
+    "noise.ramp_success_deadline": optional(FRAME_SPAN),
     "object_sampling.episodes": at_least(1),
     "object_sampling.smoothing": above(0),
     **{f"reward.{term}": FINITE for term in ("succ", "aff", "pose", "touch", "com", "lift", "table")},

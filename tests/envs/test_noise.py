@@ -394,6 +394,30 @@ def test_the_ramp_of_every_object_waits_for_the_least_grasped_object():
     assert resumed.scale == ramp.scale and torch.equal(resumed.success_rate, ramp.success_rate)
 
 
+def test_the_deadline_brings_the_noise_to_a_policy_that_never_grasps_and_not_before_its_frames():
+    from dexvip.envs.noise import SuccessNoiseRamp
+
+    gated = SimpleNamespace(**{**vars(HEAVY), "ramp_success": [0.1, 0.3], "ramp_success_episodes": 4,
+                               "ramp_success_deadline": [4 * 10, 4 * 30]})
+    ramp = make_noise_transforms(gated, "state", frames_per_step=4, success_window=1)[0]
+    assert isinstance(ramp, SuccessNoiseRamp)
+    # Never grasped: the success alone would keep it at 0; the frames bring it 0 to step 10, 1 from step 30.
+    scales = [float(grasp_steps(ramp, [False] * 4, [t % 5 == 4] * 4)["noise_scale"][0]) for t in range(40)]
+    assert scales[:10] == [0.0] * 10
+    assert scales[19] == pytest.approx(0.5) and scales[29:] == [1.0] * 11
+    assert float(ramp.success_rate) == 0.0
+    # Success before the deadline opens it earlier, and the deadline never lowers what success earned.
+    early = SuccessNoiseRamp(low=0.1, high=0.3, episodes=1, window=1, deadline=(4 * 10, 4 * 30), frames_per_step=4)
+    assert float(grasp_steps(early, [True] * 4, [True] * 4)["noise_scale"][0]) == 1.0
+    # The step count is in the state dict: a resumed run keeps the deadline's frames.
+    resumed = SuccessNoiseRamp(low=0.1, high=0.3, episodes=4, window=1, deadline=(4 * 10, 4 * 30), frames_per_step=4)
+    resumed.load_state_dict(ramp.state_dict())
+    assert int(resumed.steps) == 40 and resumed.scale == 1.0
+    with pytest.raises(NoiseConfigError, match="noise.ramp_success_deadline"):
+        make_noise_transforms(SimpleNamespace(**{**vars(gated), "ramp_success_deadline": [30, 10]}), "state",
+                              frames_per_step=4, success_window=1)
+
+
 def test_the_success_ramp_scales_the_sources_and_is_for_training_only():
     from dexvip.envs.noise import SuccessNoiseRamp
 

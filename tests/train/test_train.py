@@ -166,6 +166,9 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     ("noise=heavy", "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
     ("noise=heavy noise_schedule=success_every_object",
      "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3)\n"),
+    ("noise=heavy noise_schedule=success_every_object noise.ramp_success_deadline=[1000000,1200000]",
+     "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3, and over frames "
+     "1000000-1200000 at the latest)\n"),
     ("object_sampling=balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with "
                                  "weight 1 - its training success (mean of horizon 100 episodes) + 0.5); action_mode")])
 def test_the_run_header_names_the_learning_rate_object_sampling_and_noise_schedule(caplog, override, printed):

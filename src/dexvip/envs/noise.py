@@ -111,6 +111,11 @@ class _NoiseSchedule(Transform):
         return observation_spec
 
 
+def _frame_share(frames: int, start: int, end: int) -> float:
+    """0 up to ``start`` training frames, rising linearly to 1 at ``end``, 1 after."""
+    return min(1.0, max(0.0, (frames - start) / (end - start)))
+
+
 class NoiseRamp(_NoiseSchedule):
     """The share of the configured noise that applies now: 0 up to ``start`` training frames, rising linearly
     to 1 at ``end``, 1 after. It counts the env's steps (a persistent buffer, so checkpoints hold it and a
@@ -130,7 +135,7 @@ class NoiseRamp(_NoiseSchedule):
 
     @property
     def scale(self) -> float:
-        return min(1.0, max(0.0, (self.frames - self.start) / (self.end - self.start)))
+        return _frame_share(self.frames, self.start, self.end)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         self.steps += 1
@@ -151,10 +156,16 @@ class SuccessNoiseRamp(_NoiseSchedule):
     grasps every object (a policy trained under noise before it grasps the hardest one may not learn it at all:
     results/noise_heavy.md).
 
+    With ``deadline`` ([start, end] training frames; a step of this env is ``frames_per_step`` of them), the
+    share is at least that of a :class:`NoiseRamp` over those frames: the noise comes by then even to a policy
+    that never reaches ``low`` (the gate alone would leave such a run noise-free to its end). The step count
+    is then a persistent buffer too.
+
     Performance-gated noise, as automatic domain randomisation widens its ranges when the policy succeeds: the
     noise comes once a grasp has been found and then stays (the paper trains under full noise throughout)."""
 
-    def __init__(self, low: float, high: float, episodes: int, window: int, objects: int | None = None):
+    def __init__(self, low: float, high: float, episodes: int, window: int, objects: int | None = None,
+                 deadline: tuple[int, int] | None = None, frames_per_step: int | None = None):
         if not 0 <= low < high <= 1:
             raise NoiseConfigError(f"noise.ramp_success must be [low, high] with 0 <= low < high <= 1, got [{low}, {high}]")
         if int(episodes) != episodes or episodes < 1:
@@ -165,6 +176,13 @@ class SuccessNoiseRamp(_NoiseSchedule):
         self.register_buffer("success_rate", torch.zeros(() if objects is None else (objects,), dtype=torch.float64))
         self.register_buffer("level", torch.zeros((), dtype=torch.float64))
         self._runs = GraspedRuns(window)
+        self.deadline = None
+        if deadline is not None:
+            if not 0 <= deadline[0] < deadline[1]:
+                raise NoiseConfigError("noise.ramp_success_deadline must be [start, end] with 0 <= start < end, "
+                                       f"got {list(deadline)}")
+            self.deadline, self.frames_per_step = (int(deadline[0]), int(deadline[1])), int(frames_per_step)
+            self.register_buffer("steps", torch.zeros((), dtype=torch.long))
 
     @property
     def scale(self) -> float:
@@ -184,6 +202,10 @@ class SuccessNoiseRamp(_NoiseSchedule):
             rate = float(rates.min())
             earned = min(1.0, max(0.0, (rate - self.low) / (self.high - self.low)))
             self.level.fill_(max(float(self.level), earned))
+        if self.deadline is not None:
+            self.steps += 1
+            due = _frame_share(int(self.steps) * self.frames_per_step, *self.deadline)
+            self.level.fill_(max(float(self.level), due))
         return self._write_scale(next_tensordict)
 
 
@@ -392,8 +414,12 @@ def _training_schedule(
     every_object = getattr(noise_cfg, "ramp_success_every_object", False)
     if every_object and not objects:
         raise NoiseConfigError("noise.ramp_success_every_object needs the training env's object count")
+    deadline = getattr(noise_cfg, "ramp_success_deadline", None)
+    if deadline is not None and len(deadline) != 2:
+        raise NoiseConfigError(f"noise.ramp_success_deadline must be [start, end] training frames, got {list(deadline)}")
     return SuccessNoiseRamp(ramp_success[0], ramp_success[1], noise_cfg.ramp_success_episodes, success_window,
-                            objects if every_object else None)
+                            objects if every_object else None, tuple(deadline) if deadline is not None else None,
+                            frames_per_step)
 
 
 def make_noise_transforms(
