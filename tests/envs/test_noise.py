@@ -416,6 +416,9 @@ def test_the_deadline_brings_the_noise_to_a_policy_that_never_grasps_and_not_bef
     with pytest.raises(NoiseConfigError, match="noise.ramp_success_deadline"):
         make_noise_transforms(SimpleNamespace(**{**vars(gated), "ramp_success_deadline": [30, 10]}), "state",
                               frames_per_step=4, success_window=1)
+    with pytest.raises(NoiseConfigError, match="without noise.ramp_success"):
+        make_noise_transforms(SimpleNamespace(**{**vars(gated), "ramp_success": None}), "state",
+                              frames_per_step=4, success_window=1)
 
 
 def test_the_success_ramp_scales_the_sources_and_is_for_training_only():

@@ -398,6 +398,9 @@ def _training_schedule(
     """The curriculum ``noise_cfg`` asks for in training (``ramp_frames`` or ``ramp_success``), if any."""
     ramp_frames = getattr(noise_cfg, "ramp_frames", None)
     ramp_success = getattr(noise_cfg, "ramp_success", None)
+    if frames_per_step is not None and not ramp_success and getattr(noise_cfg, "ramp_success_deadline", None):
+        raise NoiseConfigError("noise.ramp_success_deadline is set without noise.ramp_success: it is the success "
+                               "gate's deadline (noise_schedule=success or success_every_object)")
     if frames_per_step is None or not (ramp_frames or ramp_success):
         return None
     if ramp_frames and ramp_success:
