@@ -9,5 +9,5 @@ noise:
   ramp_success: null
   ramp_success_episodes: 200
   ramp_success_every_object: false
-  # [start, end] frames over which the noise rises at the latest, whatever the success (null: off).
+  # The success gate's deadline (noise_schedule=success*): no gate here, so null.
   ramp_success_deadline: null

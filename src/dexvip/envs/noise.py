@@ -442,8 +442,8 @@ def make_noise_transforms(
     Training passes ``frames_per_step`` (training frames per step of this env) and ``success_window`` (the
     training success window, steps): with ``noise_cfg.ramp_frames`` set, a :class:`NoiseRamp` then comes first
     and scales the others; with ``noise_cfg.ramp_success``, a :class:`SuccessNoiseRamp` (per object with
-    ``noise_cfg.ramp_success_every_object``: ``objects`` is the env's object count). Evaluation passes None:
-    full noise.
+    ``noise_cfg.ramp_success_every_object``: ``objects`` is the env's object count; by the training frames of
+    ``noise_cfg.ramp_success_deadline`` at the latest, when set). Evaluation passes None: full noise.
     """
     if obs not in OBS_TYPES:
         raise NoiseConfigError(f"obs must be one of {OBS_TYPES}, got {obs!r}")
