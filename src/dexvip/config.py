@@ -299,6 +299,8 @@ class CollectorConfig:
     workers: int = MISSING
     worlds_per_worker: int = MISSING
     normalize_observations: bool = True
+    # Training frames over which the normaliser's statistics are updated, after which they hold (None: to the end).
+    normalize_observations_until: Optional[int] = None
     # Torch threads of the PPO update in the training process (collector processes wait meanwhile).
     update_threads: int = 1
     # Threads that step the physics of one process's worlds (MuJoCo releases the GIL): with one process,

@@ -87,6 +87,8 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "noise_ramp_success": list(cfg.noise.ramp_success) if cfg.noise.ramp_success else None,
         "noise_ramp_every_object": bool(cfg.noise.ramp_success_every_object),
         "noise_ramp_deadline": list(cfg.noise.ramp_success_deadline) if cfg.noise.ramp_success_deadline else None,
+        "normalize_observations": bool(cfg.collector.normalize_observations),
+        "normalize_observations_until": cfg.collector.normalize_observations_until,
         "critic": cfg.critic.name,
         "critic_inputs": choice_name(cfg.agent.model.critic_inputs),
         "speed": cfg.speed.name,
@@ -131,6 +133,10 @@ def log_run_header(run: dict) -> None:
                    "episodes) + {smoothing:g})".format(**sampling)
     log.info("world: objects %s, %s; action_mode=%s obs=%s affordance=%s noise=%s", ", ".join(run["objects"]),
              objects, run["action_mode"], run["obs"], run["affordance"], noise)
+    if run["normalize_observations"]:
+        until = run["normalize_observations_until"]
+        log.info("observation normaliser: statistics updated %s", "to the end" if until is None else
+                 f"over the first {until} frames, then held (collector.normalize_observations_until)")
     log.info("critic=%s: critic_inputs=%s, max_kl=%s, critic_loss=%s", run["critic"], run["critic_inputs"],
              run["max_kl"], run["critic_loss"])
     steering = ""

@@ -169,6 +169,7 @@ RUN_LIMITS: dict[str, Limit] = {
     "collector.frames_per_batch": above(0),
     "collector.workers": at_least(1),
     "collector.worlds_per_worker": at_least(1),
+    "collector.normalize_observations_until": optional(at_least(0)),
     "collector.update_threads": at_least(1),
     "collector.physics_threads": at_least(1),
     "collector.num_cpus": above(0),

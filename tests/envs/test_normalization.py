@@ -6,7 +6,7 @@ import pytest
 import torch
 from torchrl.envs import Compose, TransformedEnv, VecNormV2
 
-from dexvip.envs.factory import NORMALIZED_KEYS, make_base_env
+from dexvip.envs.factory import NORMALIZED_KEYS, make_base_env, make_env, make_env_transforms
 from dexvip.envs.normalization import BatchVecNorm
 from tests.conftest import compose_config
 
@@ -47,3 +47,42 @@ def test_batch_vecnorm_state_loads_into_vecnormv2():
     env = TransformedEnv(make_base_env(cfg, 1, seed=0), Compose(VecNormV2(**kwargs)))
     env.transform.load_state_dict(state)
     assert torch.equal(env.transform[0]._loc["joint_pos"], state["transforms.0._extra_state"]["loc.-|-.joint_pos"])  # noqa: SLF001
+
+
+def _statistics(state: dict) -> dict:
+    return state["transforms.0._extra_state"]
+
+
+def test_the_statistics_hold_after_the_configured_frames_and_a_resumed_env_keeps_them():
+    kwargs = dict(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4, reduce_batch_dims=True)
+    # 3 worlds, one process: 3 frames a step; updated over the reset and 10 steps.
+    held, held_state = _normalised_rollout(BatchVecNorm(**kwargs, hold_after=(30, 3)), steps=40)
+    plain, plain_state = _normalised_rollout(BatchVecNorm(**kwargs), steps=40)
+    first, first_state = _normalised_rollout(BatchVecNorm(**kwargs), steps=10)
+    for key in _statistics(first_state):
+        assert torch.equal(_statistics(held_state)[key], _statistics(first_state)[key]), key
+        if not key.startswith("count"):
+            assert not torch.equal(_statistics(plain_state)[key], _statistics(first_state)[key]), key
+    for key in NORMALIZED_KEYS:
+        assert torch.equal(held[key][:11], plain[key][:11]), key
+        assert not torch.equal(held[key][11:], plain[key][11:]), key
+    assert int(held_state["transforms.0.steps"]) == 40 and "transforms.0.steps" not in plain_state
+
+    cfg = compose_config("experiment=smoke", "objects=quick")
+    resumed = TransformedEnv(make_base_env(cfg, 3, seed=2), Compose(BatchVecNorm(**kwargs, hold_after=(30, 3))))
+    resumed.transform.load_state_dict(held_state)
+    resumed.rollout(5)
+    state = resumed.transform.state_dict()
+    assert int(state["transforms.0.steps"]) == 45
+    for key in _statistics(held_state):
+        assert torch.equal(_statistics(state)[key], _statistics(held_state)[key]), key
+
+
+def test_a_training_env_holds_its_statistics_from_collector_normalize_observations_until():
+    cfg = compose_config("experiment=smoke", "objects=quick", "collector.normalize_observations_until=400")
+    training = make_env(cfg, 2, seed=0, normalize=True)
+    (norm,) = [t for t in training.transform if isinstance(t, BatchVecNorm)]
+    assert norm.hold_after == (400, 2 * cfg.collector.workers)
+    evaluation = make_env_transforms(cfg, normalize=True)
+    (norm,) = [t for t in evaluation if isinstance(t, BatchVecNorm)]
+    assert norm.hold_after is None

@@ -118,9 +118,10 @@ def make_env_transforms(
     """The transforms ``make_env`` puts on its base env (the object sampling of ``object_sampling``, noise-free
     copies for a true-state critic, noise, normalisation, episode reward and length), for envs built around
     ``make_base_env`` directly (evaluation: rescaled or reweighted objects, in process). A training env passes
-    ``training_frames_per_step`` (training frames per step of this env), which ``noise.ramp_frames`` counts in,
-    and ``training_objects`` (its object count); without them there is no curriculum, the noise is full and
-    objects are drawn as the caller selects them. ``true_state=False`` leaves out the noise-free copies
+    ``training_frames_per_step`` (training frames per step of this env), which ``noise.ramp_frames`` and
+    ``collector.normalize_observations_until`` count in, and ``training_objects`` (its object count); without
+    them there is no curriculum, the noise is full, the statistics never hold and objects are drawn as the
+    caller selects them. ``true_state=False`` leaves out the noise-free copies
     (evaluation: only the actor runs)."""
     sampler = (make_object_sampler(cfg.object_sampling, training_objects, cfg.eval.success_window)
                if training_frames_per_step is not None and training_objects else None)
@@ -134,7 +135,9 @@ def make_env_transforms(
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy
         # has statistics of its own.
         keys = [*NORMALIZED_KEYS, *(true_state_key(k) for k in NORMALIZED_KEYS if k in copied)]
-        transforms.append(BatchVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True))
+        until = cfg.collector.normalize_observations_until
+        hold = (until, training_frames_per_step) if until is not None and training_frames_per_step is not None else None
+        transforms.append(BatchVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True, hold_after=hold))
     # The episode reward is summed before scaling: logs and metrics read the reward as defined.
     transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
     return Compose(*transforms)

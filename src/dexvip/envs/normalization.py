@@ -6,12 +6,18 @@ arithmetic itself and is paid at every environment step. ``BatchVecNorm`` does t
 same order on each key's plain tensors. Its statistics, state dict and results are ``VecNormV2``'s to the bit
 (tested), and every case it does not cover (decay 1, renamed keys, integer inputs, keys missing at reset,
 per-world statistics) runs ``VecNormV2``'s own code.
+
+Its statistics are an exponential mean over about the last ``1 / (1 - decay)`` samples: they follow the
+observations as the policy changes. ``hold_after`` stops them after a number of training frames (why: with a
+policy that grasps, a few batches of other episodes move the statistics of ``hand_aff_dist`` enough to undo its
+grasp, results/noise_heavy.md).
 """
 
 from __future__ import annotations
 
 import math
 
+import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Compose, VecNormV2
 
@@ -19,7 +25,35 @@ from dexvip.envs.noise import TRUE_STATE_PREFIX
 
 
 class BatchVecNorm(VecNormV2):
-    """``VecNormV2(reduce_batch_dims=True)`` (one set of statistics, averaged over the batch) computed key by key."""
+    """``VecNormV2(reduce_batch_dims=True)`` (one set of statistics, averaged over the batch) computed key by key.
+
+    ``hold_after=(frames, frames_per_step)``: the statistics are updated over the first ``frames`` training
+    frames and then hold, a step of this env being ``frames_per_step`` of them (its worlds times the collector
+    processes, which step alike). The step count is a persistent buffer, present only then (checkpoints hold it,
+    a resumed run keeps counting; older checkpoints load unchanged without it)."""
+
+    def __init__(self, *args, hold_after: tuple[int, int] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.hold_after = None if hold_after is None else (int(hold_after[0]), int(hold_after[1]))
+        self._resetting = False
+        if self.hold_after is not None:
+            self.register_buffer("steps", torch.zeros((), dtype=torch.long))
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        self._resetting = True
+        try:
+            return super()._reset(tensordict, tensordict_reset)
+        finally:
+            self._resetting = False
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self.hold_after is not None:
+            frames, frames_per_step = self.hold_after
+            # Once held, for good (an evaluation's freeze() is not undone either).
+            self.frozen = self.frozen or int(self.steps) * frames_per_step >= frames
+            if not self._resetting:
+                self.steps += 1
+        return super()._step(tensordict, next_tensordict)
 
     def _covered(self, data: TensorDictBase) -> bool:
         return (
