@@ -4,6 +4,8 @@ from __future__ import annotations
 
 # Added to an evaluation's seeds, so that its batch k is not seeded like iteration k of a run with the same seed.
 EVALUATION_SEED_OFFSET = 12_345
+# Added to the seeds of a resumed run's collector processes, so that they differ from any iteration's seed.
+RESUMED_COLLECTORS_SEED_OFFSET = 54_321
 
 
 def derived_seed(seed: int, index: int, offset: int = 0) -> int:

@@ -5,10 +5,11 @@ gathers ``frames_per_batch`` frames from ``workers`` environment processes (or R
 GAE computes advantages, and ``epochs`` passes of minibatch ``ClipPPOLoss`` update the actor-critic on
 ``device``; the collectors run a CPU copy of the actor, refreshed after each update.
 
-Exact resume: each iteration ``k`` starts from fresh episodes (``reset_at_each_iter``) with the environments
-and torch reseeded from ``(seed, k)``, and the checkpoint holds the model, optimiser, normaliser
-statistics, frame and iteration counters and RNG states; so a resumed run collects the same next batch as
-an uninterrupted one.
+Resume: the checkpoint holds the model, optimiser, normaliser statistics, frame and iteration counters and RNG
+states. With one collector process (``collector.workers=1``) each iteration ``k`` starts from fresh episodes
+(``reset_at_each_iter``) with the environments and torch reseeded from ``(seed, k)``, so a resumed run collects
+the same next batch as an uninterrupted one. Collector processes are seeded once, when they start (from
+``(seed, k)`` for a run resumed at ``k``): a resumed multi-process run continues with episodes of its own.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
 from dexvip.ray_collection import make_ray_collector, worker0_env_state
 from dexvip.run_header import describe_run, log_run_header
-from dexvip.seeds import derived_seed
+from dexvip.seeds import RESUMED_COLLECTORS_SEED_OFFSET, derived_seed
 from dexvip.sim.world import action_mode_name, choice_name, load_assets
 from dexvip.validation import check_training_config
 from dexvip.warning_filters import ignore_unavoidable_warnings
@@ -93,12 +94,28 @@ def collects_in_process(cfg: DictConfig) -> bool:
     return cfg.collector.workers == 1 and not uses_ray(cfg)
 
 
-def make_collector(cfg: DictConfig, policy_actor, frames: int, env=None, transform_state: dict | None = None):
+def collector_env_factories(cfg: DictConfig, iteration: int, transform_state: dict | None = None) -> list:
+    """The env factory of each collector process of a run starting at ``iteration`` (0: a new run): worker
+    ``i``'s env of ``worlds_per_worker`` worlds, started from ``transform_state``, its worlds (and the process's
+    torch stream, which samples actions and noise) seeded from ``s + i * worlds_per_worker``, ``s`` the run's
+    seed for a new run. A resumed run's processes take ``s`` from (seed, iteration): seeded as at the run's start
+    they would replay its first episodes, and two continuations of one checkpoint would share theirs."""
+    worlds = cfg.collector.worlds_per_worker
+    start = cfg.seed if iteration == 0 else derived_seed(cfg.seed, iteration, RESUMED_COLLECTORS_SEED_OFFSET)
+    return [
+        functools.partial(
+            _collector_process_env, cfg, worlds, start + i * worlds, cfg.collector.normalize_observations, transform_state
+        )
+        for i in range(cfg.collector.workers)
+    ]
+
+
+def make_collector(cfg: DictConfig, policy_actor, frames: int, env=None, transform_state: dict | None = None,
+                   iteration: int = 0):
     """TorchRL's collector of ``frames`` frames running ``policy_actor`` (on the CPU, where the envs are): over
     ``env`` in this process when ``collects_in_process``, else over ``collector.workers`` processes here or
-    Ray actors (``collector=ray``), each with its own env of ``worlds_per_worker`` worlds (started from
-    ``transform_state``, worlds seeded from ``seed + i * worlds_per_worker``) and a copy of the policy, which
-    ``update_policy_weights_()`` refreshes."""
+    Ray actors (``collector=ray``), each with its own env (:func:`collector_env_factories`, for a run starting
+    at ``iteration``) and a copy of the policy, which ``update_policy_weights_()`` refreshes."""
     from torchrl.collectors import Collector, MultiSyncCollector
     from torchrl.weight_update import SharedMemWeightSyncScheme
 
@@ -113,13 +130,7 @@ def make_collector(cfg: DictConfig, policy_actor, frames: int, env=None, transfo
     policy = collection_policy(policy_actor)
     if collects_in_process(cfg):
         return Collector(env, policy, **common)
-    worlds = cfg.collector.worlds_per_worker
-    factories = [
-        functools.partial(
-            _collector_process_env, cfg, worlds, cfg.seed + i * worlds, cfg.collector.normalize_observations, transform_state
-        )
-        for i in range(cfg.collector.workers)
-    ]
+    factories = collector_env_factories(cfg, iteration, transform_state)
     if uses_ray(cfg):
         return make_ray_collector(cfg.collector, factories, policy, common)
     # Atomic weight sync: each worker keeps a private copy of the policy, refreshed by
@@ -345,7 +356,8 @@ class Trainer:
 
     def _make_collector(self, frames: int):
         return make_collector(
-            self.cfg, self.collection_actor, frames, self.env if self.in_process else None, self._resume_env_state
+            self.cfg, self.collection_actor, frames, self.env if self.in_process else None, self._resume_env_state,
+            self.iteration,
         )
 
     def _push_weights(self, collector) -> None:

@@ -470,3 +470,20 @@ def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
         assert override_text(node) == value, key
+
+
+def test_a_resumed_runs_collector_processes_draw_new_episodes_and_a_new_run_keeps_its_seeds():
+    from dexvip.train import collector_env_factories
+
+    cfg = compose_config("experiment=smoke", "collector.workers=3", "collector.worlds_per_worker=4", "seed=7")
+
+    def world_seeds(iteration: int) -> list[int]:
+        return [factory.args[2] for factory in collector_env_factories(cfg, iteration)]
+
+    assert world_seeds(0) == [7, 11, 15]
+    first_worlds = {s + w for s in world_seeds(0) for w in range(4)}
+    resumed = {k: world_seeds(k) for k in (1, 2, 250)}
+    for seeds in resumed.values():
+        assert [b - a for a, b in zip(seeds, seeds[1:])] == [4, 4]
+        assert first_worlds.isdisjoint(s + w for s in seeds for w in range(4))
+    assert len({seeds[0] for seeds in resumed.values()}) == 3
