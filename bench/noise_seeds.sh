@@ -1,22 +1,21 @@
 #!/usr/bin/env bash
 # The headline command at each noise level over four seeds: `python -m dexvip.train reward=full noise=<n>
-# seed=<s>` (the quickstart as users run it: two collector processes, noise_schedule=success, critic=asymmetric,
-# 1.8M frames), each run evaluated after training on 20 episodes per object under the noise it trained with.
+# seed=<s>` (the quickstart as users run it: conf/experiment/quickstart.yaml, 1.8M frames), each run evaluated
+# after training on 20 episodes per object under the noise it trained with.
 # Seed by seed, noise-free first, so that every finished seed compares its noisy runs with its own noise-free
 # one. Every job resumes in place and a finished, evaluated job is skipped: after an interruption rerun this
-# script as it is. Evaluated runs are archived in results/noise_heavy/shared_true_critic_maxkl01_runs/
-# (bench/sweep_archive.sh; the name of the overrides critic=asymmetric sets), then
-#   python bench/learning_windows.py 'none/seed 0=results/noise_heavy/shared_true_critic_maxkl01_runs/noise_none-seed0' ...
+# script as it is. Evaluated runs are archived in results/noise_heavy/headline_runs/ (bench/sweep_archive.sh),
+# then
+#   python bench/learning_windows.py 'none/seed 0=results/noise_heavy/headline_runs/noise_none-seed0' ...
 # puts them side by side per 100k-frame window. Arguments are added to every job's overrides; SEEDS, NOISES,
-# SWEEP_DIR and ARCHIVE replace the defaults below (NOISES="none heavy" runs the target's pair first). The
-# paper's critic: SWEEP_DIR=outputs/sweeps/noise_seeds ARCHIVE=results/noise_heavy/quickstart_runs
-# bash bench/noise_seeds.sh critic=paper. The exit status says whether any job failed.
+# SWEEP_DIR and ARCHIVE replace the defaults below (NOISES="none heavy" runs the target's pair first; another
+# design, e.g. critic=paper, wants SWEEP_DIR and ARCHIVE of its own). The exit status says whether any job failed.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 seeds=${SEEDS:-"0 1 2 3"}
 noises=${NOISES:-"none heavy light"}
-sweep_dir=${SWEEP_DIR:-outputs/sweeps/noise_seeds_shared_true_critic_maxkl01}
-archive=${ARCHIVE:-results/noise_heavy/shared_true_critic_maxkl01_runs}
+sweep_dir=${SWEEP_DIR:-outputs/sweeps/noise_seeds_headline}
+archive=${ARCHIVE:-results/noise_heavy/headline_runs}
 source bench/sweep_archive.sh
 restore_archive
 for seed in $seeds; do

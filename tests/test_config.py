@@ -62,6 +62,10 @@ def test_the_paper_experiment_has_no_shaping_and_the_quickstart_names_its_own():
 def test_the_quickstart_starts_the_noise_once_the_policy_grasps_and_the_paper_from_the_first_frame():
     quick = compose_config("noise=heavy")
     assert quick.noise.name == "heavy" and list(quick.noise.ramp_success) == [0.1, 0.3]
+    assert quick.noise.ramp_success_every_object and list(quick.noise.ramp_success_deadline) == [1_000_000, 1_200_000]
+    assert (quick.collector.normalize_observations_until, quick.agent.ppo.lr_schedule.value) == (1_000_000, "adaptive")
+    paper = compose_config("experiment=paper", "noise=heavy")
+    assert (paper.collector.normalize_observations_until, paper.agent.ppo.lr_schedule.value) == (None, "constant")
     assert quick.noise.proprio_std == compose_config("experiment=paper", "noise=heavy").noise.proprio_std
     for overrides in (["experiment=paper"], ["noise_schedule=full"], ["noise.ramp_success=null"]):
         cfg = compose_config("noise=heavy", *overrides)
@@ -105,10 +109,13 @@ def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation(
     compare = compose_config("experiment=cpu_compare", "method=graff")
     assert compare.reward == quick.reward and compare.env == quick.env
     # The comparison keeps the paper's critic and update, as its protocol was fixed.
-    assert compare.critic.name == "paper" and compare.agent == compose_config("method=graff", "critic=paper").agent
+    assert compare.critic.name == "paper"
+    assert compare.agent == compose_config("method=graff", "critic=paper", "agent.ppo.lr_schedule=constant").agent
+    assert compare.collector.normalize_observations_until is None
     assert compare.objects == quick.objects and compare.shaping == quick.shaping
     # The comparison keeps the paper's full noise from the first frame, as its protocol was fixed.
-    assert compare.noise.ramp_success is None and {**compare.noise, "ramp_success": None} == {**quick.noise, "ramp_success": None}
+    schedule = {"ramp_success": None, "ramp_success_every_object": False, "ramp_success_deadline": None}
+    assert compare.noise.ramp_success is None and {**compare.noise, **schedule} == {**quick.noise, **schedule}
     assert (compare.collector.workers, compare.collector.worlds_per_worker) == (2, 10)
     assert compare.collector.total_frames == 1_200_000 and compare.resume == "auto"
     assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)

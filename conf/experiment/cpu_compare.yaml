@@ -12,7 +12,8 @@
 # - run folders named for method, reward, noise and seed, so a restarted sweep resumes each in place;
 # - the paper's full noise from the first frame (noise_schedule=full), as the protocol was fixed before the
 #   quickstart's noise curriculum existed;
-# - the paper's critic and update (critic=paper), for the same reason.
+# - the paper's critic and update (critic=paper), a constant learning rate and the normaliser's statistics
+#   followed to the end, for the same reason.
 defaults:
   - quickstart
   - override /noise_schedule: full
@@ -20,6 +21,10 @@ defaults:
 
 collector:
   total_frames: 1200000
+  normalize_observations_until: null
+agent:
+  ppo:
+    lr_schedule: constant
 checkpoint_interval: 100000
 checkpoints_kept: 3
 resume: auto

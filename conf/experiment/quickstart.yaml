@@ -10,8 +10,13 @@
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;
 # - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift, R_table and a 10% touch gate;
-# - noise_schedule=success (conf/noise_schedule/success.yaml): under noise=light or heavy, the noise starts
-#   once the policy grasps (noise_schedule=full: the paper's, from the first frame);
+# - noise_schedule=success_every_object_deadline (conf/noise_schedule/success_every_object_deadline.yaml):
+#   under noise=light or heavy, the noise starts once the policy grasps every object, and over 1.0-1.2M frames
+#   at the latest (noise_schedule=full: the paper's, from the first frame);
+# - the observation normaliser's statistics hold from 1.0M frames (collector.normalize_observations_until):
+#   followed to the end, a few batches of failing episodes rescale hand_aff_dist enough to undo a grasping
+#   policy, which under noise did not recover (results/noise_heavy.md, "A policy undone by its normaliser");
+# - a KL-steered learning rate (agent.ppo.lr_schedule=adaptive, rl_games'; the paper's: constant);
 # - two collector processes of 10 worlds each (one per core), and a PPO update on two threads while they wait;
 # - two observations beyond the paper's: the actuator targets and the tracked affordance points;
 # - observation normalisation, a learned action std starting at 0.5 (the paper's fixed unit variance
@@ -28,7 +33,7 @@ defaults:
   - override /objects: quick
   - override /obs: state
   - override /shaping: cpu
-  - override /noise_schedule: success
+  - override /noise_schedule: success_every_object_deadline
   - override /critic: asymmetric
 
 env:
@@ -39,6 +44,7 @@ collector:
   workers: 2
   worlds_per_worker: 10
   update_threads: 2
+  normalize_observations_until: 1000000
 agent:
   model:
     # + the actuator targets (hidden state under relative actions) and the tracked affordance points (how
@@ -51,6 +57,7 @@ agent:
     lr: 1.0e-4
     minibatches: 4
     reward_scale: 0.02
+    lr_schedule: adaptive
 checkpoint_interval: 200000
 checkpoints_kept: 3
 eval:

@@ -163,12 +163,14 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     ("agent.ppo.lr_schedule=adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of "
                                        "mean KL above 0.032, multiplied below 0.008, floor 1e-06)\n"),
     ("object_sampling=uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
-    ("noise=heavy", "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
+    ("noise=heavy noise_schedule=success", "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
     ("noise=heavy noise_schedule=success_every_object",
      "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3)\n"),
-    ("noise=heavy noise_schedule=success_every_object noise.ramp_success_deadline=[1000000,1200000]",
-     "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3, and over frames "
-     "1000000-1200000 at the latest)\n"),
+    ("noise=heavy", "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3, and over "
+                    "frames 1000000-1200000 at the latest)\n"),
+    ("noise=none", "observation normaliser: statistics updated over the first 1000000 frames, then held "
+                   "(collector.normalize_observations_until)\n"),
+    ("collector.normalize_observations_until=null", "observation normaliser: statistics updated to the end\n"),
     ("object_sampling=balanced", "light_bulb_standin, object_sampling=balanced (each episode's object drawn with "
                                  "weight 1 - its training success (mean of horizon 100 episodes) + 0.5); action_mode")])
 def test_the_run_header_names_the_learning_rate_object_sampling_and_noise_schedule(caplog, override, printed):
@@ -439,10 +441,11 @@ def test_a_signal_stops_a_multirun_before_its_next_job(tmp_path):
 
 def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
     settings = preset_settings("quickstart")
-    assert settings[:5] == ["objects=quick", "obs=state", "shaping=cpu", "noise_schedule=success", "critic=asymmetric"]
+    assert settings[:5] == ["objects=quick", "obs=state", "shaping=cpu", "noise_schedule=success_every_object_deadline",
+                            "critic=asymmetric"]
     cfg = compose_config()
     assert (cfg.objects.set, cfg.obs.name, cfg.shaping.name, cfg.noise_schedule.name, cfg.critic.name) == (
-        "quick", "state", "cpu", "success", "asymmetric")
+        "quick", "state", "cpu", "success_every_object_deadline", "asymmetric")
     for setting in settings[5:]:
         key, value = setting.split("=", 1)
         node = OmegaConf.select(cfg, key)
