@@ -1,0 +1,10 @@
+- reward=full
+- noise_schedule=success_every_object
+- noise.ramp_success_deadline=[1000000,1200000]
+- agent.ppo.lr_schedule=adaptive
+- collector.normalize_observations_until=1000000
+- checkpoints_kept=9
+- resume=auto
+- eval.after_training_episodes_per_object=20
+- noise=light
+- seed=0
