@@ -70,10 +70,11 @@ def compose(overrides: list[str]):
         return hydra_compose("config", overrides=["experiment=quickstart", *overrides])
 
 
-def load_policy(actor, critic, path: Path) -> dict:
+def load_policy(actor, critic, path: Path, transform) -> dict:
     """Load a training checkpoint's actor and critic into ``actor`` and ``critic`` (the critic's value head:
-    its encoder is the actor's) and return its normaliser state. Reads the PPO loss's state dict by the
-    actor's and the critic head's own keys, which every version of the loss shares."""
+    its encoder is the actor's) and return ``transform``'s state with the checkpoint's in it (state the
+    checkpoint predates, such as the normaliser hold's step count, stays ``transform``'s). Reads the PPO loss's
+    state dict by the actor's and the critic head's own keys, which every version of the loss shares."""
     import torch
 
     state = torch.load(path, map_location="cpu", weights_only=False)
@@ -86,7 +87,7 @@ def load_policy(actor, critic, path: Path) -> dict:
         k[len(critic_prefix):].removeprefix("module.1."): v for k, v in loss.items() if k.startswith(critic_prefix)
     }
     head.load_state_dict({k: v for k, v in critic_state.items() if k in head.state_dict()})
-    return state["env_transform"]
+    return {**transform.state_dict(), **state["env_transform"]}
 
 
 def measure_train(policy: Path | None, batches: int, checkpoint_every: int, overrides: list[str]) -> dict:
@@ -107,7 +108,7 @@ def measure_train(policy: Path | None, batches: int, checkpoint_every: int, over
         ])
         trainer = Trainer(cfg, Path(run_dir))
         if policy is not None:
-            env_state = load_policy(trainer.actor, trainer.critic, policy)
+            env_state = load_policy(trainer.actor, trainer.critic, policy, trainer.env.transform)
             trainer.env.transform.load_state_dict(copy.deepcopy(env_state))
             trainer._resume_env_state = copy.deepcopy(env_state)  # noqa: SLF001 - what the collector processes start from
         ends, collect_fps, grasped = [], [], []
@@ -146,7 +147,7 @@ def record_motion(policy: Path | None, overrides: list[str]):
     env = make_env(cfg, worlds, seed=0, normalize=True)
     actor, critic = make_actor_critic(cfg.agent.model, cfg.obs.name, 30, cfg.obs.image_size)
     if policy is not None:
-        env.transform.load_state_dict(load_policy(actor, critic, policy))
+        env.transform.load_state_dict(load_policy(actor, critic, policy, env.transform))
     tasks = [world.task for world in env.base_env.composer_envs]
     td = env.reset()
     episodes = [(task.objects.active_index, task.episode_yaw) for task in tasks]

@@ -288,6 +288,10 @@ CASES.update({
     "train resume=true with another model": lambda ws: (
         train(ws, "resume=true", "agent.model.motor_hidden=[32]", run_dir=ws.run_dir_with(ws.checkpoint)),
         "does not match this run's model"),
+    "train resume=true with a normaliser the checkpoint has none of": lambda ws: (
+        train(ws, "resume=true", "collector.normalize_observations=true", run_dir=ws.run_dir_with(ws.checkpoint)),
+        "does not match this run's model or observations: Error(s) in loading state_dict for Compose: Missing key(s) "
+        'in state_dict: "transforms.0.initialized"'),
     # Objects: library names, ContactDB-format folders, mesh files.
     "train objects=custom without any object": lambda ws: (train(ws, "objects=custom"), "objects: no object selected"),
     "train an unknown object set": lambda ws: (train(ws, "objects.set=tools"), "unknown object set 'tools'"),

@@ -73,6 +73,13 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return state
 
 
+def mismatch_text(error: Exception, limit: int = 400) -> str:
+    """A state-dict loading error on one line: torch names the missing and unexpected keys on the lines after
+    its first, which alone says only "Error(s) in loading state_dict"."""
+    text = " ".join(str(error).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 # What a training run saves and a resumed one reads back (``dexvip.train.Trainer.save``).
 RESUME_KEYS = ("loss", "optimizer", "env_transform", "frames", "iteration", "elapsed", "rng", "config")
 

@@ -44,6 +44,7 @@ from dexvip.checkpoint import (
     check_complete,
     keep_snapshot,
     load_checkpoint,
+    mismatch_text,
     save_checkpoint,
 )
 from dexvip.cli import run_hydra
@@ -266,7 +267,7 @@ class Trainer:
         except (RuntimeError, KeyError, ValueError) as error:
             raise CheckpointError(
                 f"checkpoint {self.checkpoint_path} does not match this run's model or observations: "
-                f"{str(error).splitlines()[0]}"
+                f"{mismatch_text(error)}"
             ) from None
         self.frames = int(state["frames"])
         self.iteration = int(state["iteration"])
@@ -293,7 +294,7 @@ class Trainer:
             self.env.transform.load_state_dict(env_state)
         except (RuntimeError, KeyError, ValueError) as error:
             raise CheckpointError(
-                f"init_from={path}: does not match this run's model or observations: {str(error).splitlines()[0]}"
+                f"init_from={path}: does not match this run's model or observations: {mismatch_text(error)}"
             ) from None
         # Applied again once the collector exists, and sent to every collector process, as for a resume.
         self._resume_env_state = copy.deepcopy(env_state)

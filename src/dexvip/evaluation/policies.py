@@ -17,7 +17,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint
+from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, mismatch_text
 from dexvip.evaluation.worlds import observation_stats
 
 
@@ -104,6 +104,6 @@ def load_policy(
         raise
     except (KeyError, RuntimeError, ValueError, TypeError, OmegaConfBaseException) as error:
         raise CheckpointError(
-            f"checkpoint {checkpoint} does not match its own config or this code: {str(error).splitlines()[0]}"
+            f"checkpoint {checkpoint} does not match its own config or this code: {mismatch_text(error)}"
         ) from None
     return cfg, ActorPolicy(actor, cfg.agent.model, cfg.obs.name, cfg.obs.image_size, sample), stats, state
