@@ -86,3 +86,55 @@ def test_a_training_env_holds_its_statistics_from_collector_normalize_observatio
     evaluation = make_env_transforms(cfg, normalize=True)
     (norm,) = [t for t in evaluation if isinstance(t, BatchVecNorm)]
     assert norm.hold_after is None
+
+
+def _quickstart_rollout(plain: bool) -> tuple[list, dict, BatchVecNorm | VecNormV2]:
+    """The quickstart's own training env (its keys with the critic's noise-free copies, 4 worlds) over steps,
+    a reset and a state load, normalised by ``BatchVecNorm`` or, ``plain``, by ``VecNormV2`` in its place."""
+    cfg = compose_config(
+        "experiment=quickstart", "noise=heavy", "noise_schedule=full", "collector.normalize_observations_until=null"
+    )
+    env = make_env(cfg, 4, seed=5, normalize=True)
+    index, norm = next((i, t) for i, t in enumerate(env.transform) if isinstance(t, BatchVecNorm))
+    assert any(key.startswith("true_") for key in norm.in_keys)
+    if plain:
+        env.transform.pop(index)
+        norm = VecNormV2(in_keys=list(norm.in_keys), decay=norm.decay, eps=norm.eps, reduce_batch_dims=True)
+        env.transform.insert(index, norm)
+    keys = list(norm.in_keys)
+    actions = torch.rand(40, 4, 30, generator=torch.Generator().manual_seed(4)) * 2 - 1
+    frames, saved = [], None
+    td = env.reset()
+    for t, action in enumerate(actions):
+        if t == 25:
+            td = env.reset()
+        if t == 30:
+            saved = {k: v.clone() if isinstance(v, torch.Tensor) else {n: x.clone() for n, x in v.items()}
+                     for k, v in env.transform.state_dict().items()}
+        if t == 35:
+            env.transform.load_state_dict(saved)
+        frames.append(td.select(*keys).clone())
+        td["action"] = action
+        td = env.step(td)["next"]
+    frames.append(td.select(*keys).clone())
+    state = env.transform.state_dict()
+    env.close()
+    return frames, state, norm
+
+
+def test_the_packed_statistics_of_the_quickstarts_env_are_vecnormv2s_to_the_bit():
+    plain, plain_state, _ = _quickstart_rollout(plain=True)
+    packed, packed_state, norm = _quickstart_rollout(plain=False)
+    assert norm._packed is not None  # noqa: SLF001 - the packed path ran
+    for a, b in zip(plain, packed, strict=True):
+        for key in a.keys():
+            assert torch.equal(a[key], b[key]), key
+    assert plain_state.keys() == packed_state.keys()
+    for name, value in plain_state.items():
+        if isinstance(value, dict):
+            assert value.keys() == packed_state[name].keys()
+            for key in value:
+                assert torch.equal(value[key], packed_state[name][key]), key
+        else:
+            assert torch.equal(value, packed_state[name]), name
+    assert not torch.equal(plain[2]["true_hand_aff_dist"], plain[-1]["true_hand_aff_dist"])
