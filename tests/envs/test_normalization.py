@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.envs import Compose, TransformedEnv, VecNormV2
 
 from dexvip.envs.factory import NORMALIZED_KEYS, make_base_env, make_env, make_env_transforms
@@ -89,12 +90,13 @@ def test_a_training_env_holds_its_statistics_from_collector_normalize_observatio
 
 
 def _quickstart_rollout(plain: bool) -> tuple[list, dict, BatchVecNorm | VecNormV2]:
-    """The quickstart's own training env (its keys with the critic's noise-free copies, 4 worlds) over steps,
-    a reset and a state load, normalised by ``BatchVecNorm`` or, ``plain``, by ``VecNormV2`` in its place."""
+    """The quickstart's own training env (its keys with the critic's noise-free copies, the 10 worlds of one of
+    its collector processes) over steps, a reset and a state load, normalised by ``BatchVecNorm`` or,
+    ``plain``, by ``VecNormV2`` in its place."""
     cfg = compose_config(
         "experiment=quickstart", "noise=heavy", "noise_schedule=full", "collector.normalize_observations_until=null"
     )
-    env = make_env(cfg, 4, seed=5, normalize=True)
+    env = make_env(cfg, 10, seed=5, normalize=True)
     index, norm = next((i, t) for i, t in enumerate(env.transform) if isinstance(t, BatchVecNorm))
     assert any(key.startswith("true_") for key in norm.in_keys)
     if plain:
@@ -102,7 +104,7 @@ def _quickstart_rollout(plain: bool) -> tuple[list, dict, BatchVecNorm | VecNorm
         norm = VecNormV2(in_keys=list(norm.in_keys), decay=norm.decay, eps=norm.eps, reduce_batch_dims=True)
         env.transform.insert(index, norm)
     keys = list(norm.in_keys)
-    actions = torch.rand(40, 4, 30, generator=torch.Generator().manual_seed(4)) * 2 - 1
+    actions = torch.rand(40, 10, 30, generator=torch.Generator().manual_seed(4)) * 2 - 1
     frames, saved = [], None
     td = env.reset()
     for t, action in enumerate(actions):
@@ -138,3 +140,30 @@ def test_the_packed_statistics_of_the_quickstarts_env_are_vecnormv2s_to_the_bit(
         else:
             assert torch.equal(value, packed_state[name]), name
     assert not torch.equal(plain[2]["true_hand_aff_dist"], plain[-1]["true_hand_aff_dist"])
+
+
+@pytest.mark.parametrize("worlds", [1, 3, 10, 20, 64])
+def test_the_packed_statistics_equal_vecnormv2s_for_any_batch(worlds):
+    # Torch's sums over the batch depend on the tensor's width beyond a few rows: a packed [worlds, all keys]
+    # reduction would differ from each key's in the last bit.
+    shapes = {"joint_pos": (30,), "hand_aff_dist": (200,), "aff_points": (200, 3), "true_joint_pos": (30,)}
+    generator = torch.Generator().manual_seed(worlds)
+
+    def batch():
+        return TensorDict({k: torch.randn(worlds, *shape, generator=generator) * 3 + 1 for k, shape in shapes.items()},
+                          batch_size=[worlds])
+
+    kwargs = dict(in_keys=list(shapes), decay=0.99, eps=1e-4, reduce_batch_dims=True)
+    plain, packed = VecNormV2(**kwargs), BatchVecNorm(**kwargs)
+    for step in range(12):
+        data = batch()
+        if step in (0, 7):  # a reset: VecNormV2's own code, on the packed views after the first
+            a, b = plain._reset(data.clone(), data.clone()), packed._reset(data.clone(), data.clone())  # noqa: SLF001
+        else:
+            a, b = plain._step(data.clone(), data.clone()), packed._step(data.clone(), data.clone())  # noqa: SLF001
+        for key in shapes:
+            assert torch.equal(a[key], b[key]), (step, key)
+    assert packed._packed is not None  # noqa: SLF001
+    plain_state, packed_state = plain.state_dict(), packed.state_dict()
+    for name, value in plain_state["_extra_state"].items():
+        assert torch.equal(value, packed_state["_extra_state"][name]), name

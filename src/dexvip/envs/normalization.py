@@ -3,8 +3,8 @@
 ``VecNormV2`` updates and applies its statistics through TensorDict arithmetic: some twenty TensorDict-wide
 operations per step, each a small tensor operation per key with a fixed cost, which with ten keys and ten
 worlds is far more than the arithmetic itself and is paid at every environment step. ``BatchVecNorm`` does the
-same operations in the same order once, on all keys' values side by side in one tensor: the keys' statistics
-are views into one buffer each (``_PackedStatistics``). Its statistics, state dict and results are
+same operations in the same order once, on all keys' values side by side in one tensor (but the batch means,
+taken key by key as VecNormV2 does): the keys' statistics are views into one buffer each (``_PackedStatistics``). Its statistics, state dict and results are
 ``VecNormV2``'s to the bit (tested), and every case it does not cover (decay 1, renamed keys, integer inputs,
 keys missing at reset, per-world statistics, several batch dimensions, statistics shared with another
 process) runs ``VecNormV2``'s own code.
@@ -70,8 +70,10 @@ class BatchVecNorm(VecNormV2):
                 n = next_tensordict.numel()
                 weight = 1 - self.decay**n
                 packed.count.add_(n)
-                packed.loc.lerp_(side_by_side.mean(dim=0), weight)
-                packed.var.lerp_(side_by_side.pow(2).mean(dim=0), weight)
+                # The batch means key by key, each in its own shape: torch sums a [batch, sum of sizes] tensor's
+                # columns in another order than a key's own (another last bit, from 10 worlds on).
+                packed.loc.lerp_(torch.cat([value.mean(dim=0).reshape(-1) for value in values]), weight)
+                packed.var.lerp_(torch.cat([value.pow(2).mean(dim=0).reshape(-1) for value in values]), weight)
             # VecNormV2._norm's operations in its order, each key's count standing for each of its values.
             bias_correction = (1 - (packed.count * math.log(self.decay)).exp()).to(side_by_side.dtype)
             bias_correction = bias_correction.index_select(0, packed.key_of_value)
