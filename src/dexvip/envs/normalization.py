@@ -1,13 +1,13 @@
 """Running observation normalisation: TorchRL's ``VecNormV2`` with a per-step cost that fits a small batch.
 
 ``VecNormV2`` updates and applies its statistics through TensorDict arithmetic: some twenty TensorDict-wide
-operations per step, each a small tensor operation per key with a fixed cost, which with ten keys and ten
-worlds is far more than the arithmetic itself and is paid at every environment step. ``BatchVecNorm`` does the
-same operations in the same order once, on all keys' values side by side in one tensor (but the batch means,
-taken key by key as VecNormV2 does): the keys' statistics are views into one buffer each (``_PackedStatistics``). Its statistics, state dict and results are
-``VecNormV2``'s to the bit (tested), and every case it does not cover (decay 1, renamed keys, integer inputs,
-keys missing at reset, per-world statistics, several batch dimensions, statistics shared with another
-process) runs ``VecNormV2``'s own code.
+operations per step, each a small tensor operation per key with a fixed cost, which with five to nine keys and
+ten worlds is far more than the arithmetic itself and is paid at every environment step. ``BatchVecNorm`` does
+the same operations in the same order once, on all keys' values side by side in one tensor (but the batch
+means, taken key by key as VecNormV2 does): the keys' statistics are views into one buffer each
+(``_PackedStatistics``). Its statistics, state dict and results are ``VecNormV2``'s to the bit (tested), and
+every case it does not cover (decay 1, renamed keys, integer inputs, keys missing at reset, per-world
+statistics, several batch dimensions, statistics shared with another process) runs ``VecNormV2``'s own code.
 
 Its statistics are an exponential mean over about the last ``1 / (1 - decay)`` samples: they follow the
 observations as the policy changes. ``hold_after`` stops them after a number of training frames (why: with a

@@ -1,0 +1,5 @@
+- reward=full
+- noise=heavy
+- seed=2
+- resume=auto
+- eval.after_training_episodes_per_object=20
