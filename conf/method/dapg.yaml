@@ -1,6 +1,14 @@
 # @package _global_
-# DAPG (Rajeswaran et al. 2018): PPO plus a behaviour-cloning term on demonstrations, weighted
-# bc_weight_initial * bc_weight_decay^k at iteration k; success reward only.
+# DAPG (Rajeswaran et al., RSS 2018), on PPO: behaviour cloning on the demonstrations, then policy gradient with
+# the augmented term on them weighted lambda0 * lambda1^k * max A (k the DAPG iteration, max A the largest
+# advantage of the iteration's samples); success reward only.
+# Departures from the published form (written down here, as the comparison's protocol lists them):
+# - PPO's clipped objective instead of natural policy gradient (every method of the comparison trains with it);
+# - the demonstrations are the scripted oracle's (dexvip.demos), not VR teleoperation;
+# - the policy reads normalised observations, as every method's does, and the normaliser's statistics start from
+#   the demonstrations' (so the cloned policy reads its inputs on the scale it was cloned on);
+# - the augmented term is the mean negative log-likelihood of a demonstration minibatch as large as PPO's, and
+#   max A the largest advantage of the batch standardised as PPO's term sees it.
 defaults:
   - override /reward: succ
 
@@ -9,10 +17,17 @@ method:
   # The reward it is defined with (the defaults above); another reward= makes the run a variant of it.
   reward: succ
   description: "DAPG: demonstration-augmented policy gradient"
-  bc_weight_initial: 0.1
+  # The published lambda0 and lambda1.
+  bc_weight_initial: 0.01
   bc_weight_decay: 0.95
-  # Optional behaviour-cloning pre-training (gradient steps), as DAPG does before its RL phase.
-  bc_pretrain_steps: 0
+  # A DAPG iteration as published: 200 trajectories of 200 steps. k counts these, not the 4,000-frame PPO
+  # batches, so the term lives as long in frames as in the paper's sample count (lambda1^k: 0.60 at 400k frames,
+  # 0.28 at 1M, 0.10 at 1.8M).
+  dapg_iteration_frames: 40000
+  # Behaviour-cloning pre-training, the published recipe (hand_dapg's job configs): 5 epochs, batch 32, lr 1e-3.
+  bc_pretrain_epochs: 5
+  bc_pretrain_batch_size: 32
+  bc_pretrain_lr: 1.0e-3
   # A demonstration file (format: dexvip.demos), or null: record the scripted oracle's on first use, in this
   # run's world and action mode, demos_per_object per object (those that lift the object are kept), cached
   # under ~/.cache/dexvip/demos/ (DEXVIP_CACHE). Objects without a lifting demonstration borrow the most

@@ -7,6 +7,7 @@ paper's constants and the presets are written in the YAML files of ``conf/``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import enum
 from dataclasses import field
@@ -215,13 +216,36 @@ class MethodConfig:
     # The reward option the method is defined with; a run under another reward is a variant of the method.
     reward: str = ""
     description: str = ""
+    # false: no reinforcement learning, the behaviour-cloned policy is the result (method=bc).
+    policy_gradient: bool = True
+    # DAPG's augmented term, weight bc_weight_initial * bc_weight_decay^k * max A (0: none); k counts DAPG
+    # iterations of dapg_iteration_frames collected frames.
     bc_weight_initial: float = 0.0
     bc_weight_decay: float = 1.0
-    # Behaviour-cloning gradient steps on the demonstrations before reinforcement learning starts.
-    bc_pretrain_steps: int = 0
+    dapg_iteration_frames: int = 40000
+    # Behaviour-cloning epochs over the demonstrations before reinforcement learning starts (0: none).
+    bc_pretrain_epochs: int = 0
+    bc_pretrain_batch_size: int = 32
+    bc_pretrain_lr: float = 1.0e-3
     # Demonstration file; None records the oracle's on first use (cached; dexvip.demos).
     demos: Optional[str] = None
     demos_per_object: int = 25
+
+
+# Keys that older runs' configs hold and this schema no longer has: dropped when a checkpoint's config is read.
+RETIRED_KEYS = (("method", "bc_pretrain_steps"),)
+
+
+def without_retired_keys(container: dict) -> dict:
+    """A saved run config (plain containers) without ``RETIRED_KEYS``, so that it merges onto the current schema."""
+    out = copy.deepcopy(container)
+    for *parents, leaf in RETIRED_KEYS:
+        node = out
+        for key in parents:
+            node = node.get(key) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return out
 
 
 @dataclasses.dataclass

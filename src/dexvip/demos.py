@@ -78,6 +78,11 @@ class Demos:
         index = torch.randint(len(self.frames), (size,), generator=generator)
         return self.frames[index]
 
+    def epoch(self, batch_size: int, generator: torch.Generator | None = None) -> list[TensorDict]:
+        """Every frame once, shuffled, in minibatches of ``batch_size`` (the last one smaller if need be)."""
+        order = torch.randperm(len(self.frames), generator=generator)
+        return [self.frames[index] for index in order.split(batch_size)]
+
 
 def _descriptor(asset):
     return np.log(np.sort(asset.size)), asset.affordance_region

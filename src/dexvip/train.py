@@ -34,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import VecNormV2
 
 from dexvip import paths
-from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight
+from dexvip.agents.bc import BehaviourCloningTerm, dapg_weight, pretrain
 from dexvip.agents.models import collection_policy, make_actor_critic, motor_inputs
 from dexvip.agents.ppo import lr_after_update, make_ppo_loss, ppo_update, scheduled_lr, transferred_weights
 from dexvip.checkpoint import (
@@ -53,7 +53,7 @@ from dexvip.config import CollectorBackend, CriticInputs, register_configs
 from dexvip.demos import DemoError, cached_oracle_demos, load_demos, normalized
 from dexvip.envs.factory import make_env, true_state_keys
 from dexvip.envs.noise import true_state_key
-from dexvip.envs.normalization import transferred_state
+from dexvip.envs.normalization import state_seeded_from, transferred_state
 from dexvip.episodes import episode_stats, per_object_rates
 from dexvip.errors import UserError
 from dexvip.logs import MetricsLog
@@ -197,7 +197,11 @@ class Trainer:
         # What the collectors and the evaluation after training run: the actor on the CPU, where the envs
         # are, whatever the learner's device; ``_push_weights`` refreshes it after each update.
         self.collection_actor = copy.deepcopy(self.actor).to("cpu")
-        self.bc_term = self._make_bc_term() if cfg.method.bc_weight_initial > 0 else None
+        method = cfg.method
+        self.demos = self._load_demos() if method.bc_weight_initial > 0 or method.bc_pretrain_epochs > 0 else None
+        self.bc_term = self._make_bc_term() if self.demos is not None and method.bc_weight_initial > 0 else None
+        # Behaviour cloning comes first in a new run only (not a resumed one, nor one started from another's weights).
+        self._pretrain_due = self.demos is not None and method.bc_pretrain_epochs > 0 and state is None and not cfg.init_from
         self.metrics = MetricsLog(run_dir, cfg.logger, run_name=run_dir.name)
         if cfg.resume:
             # A hard kill leaves the records logged after the last checkpoint, which this run logs again.
@@ -208,8 +212,8 @@ class Trainer:
         self._last_checkpoint = self.frames
         self._requeue_signalled = False
 
-    def _make_bc_term(self) -> BehaviourCloningTerm:
-        """DAPG's behaviour-cloning term on the demonstrations of ``method.demos`` (checked at start)."""
+    def _load_demos(self):
+        """The demonstrations of ``method.demos`` (or the oracle's, recorded on first use), checked at start."""
         method = self.cfg.method
         assets = load_assets(self.cfg.objects)
         path = method.demos or cached_oracle_demos(self.cfg.env, assets, method.demos_per_object, report=log.info)
@@ -219,26 +223,53 @@ class Trainer:
             raise DemoError(f"demonstrations {path} lack {missing}, which agent.model.motor_inputs reads")
         for target, source in demos.source_of.items():
             if target != source:
-                log.info("DAPG: no demonstrations of %s, using those of %s", target, source)
+                log.info("demonstrations: none of %s, using those of %s", target, source)
+        return demos
+
+    def _normalised_demos(self, frames):
         vecnorm = next((t for t in self.env.transform if isinstance(t, VecNormV2)), None)
+        return (normalized(frames, vecnorm) if vecnorm is not None else frames).to(self.device)
+
+    def _make_bc_term(self) -> BehaviourCloningTerm:
+        """DAPG's augmented term on the demonstrations, its weight ``λ0 · λ1^k · max A`` at the run's frames."""
+        method = self.cfg.method
         size = self.cfg.collector.frames_per_batch // self.cfg.agent.ppo.minibatches
 
-        def sample():
-            frames = demos.sample(size)
-            return (normalized(frames, vecnorm) if vecnorm is not None else frames).to(self.device)
+        def weight(max_advantage: float) -> float:
+            return dapg_weight(method.bc_weight_initial, method.bc_weight_decay, self.frames,
+                               method.dapg_iteration_frames, max_advantage)
 
         return BehaviourCloningTerm(
-            self.actor, sample, lambda: dapg_weight(method.bc_weight_initial, method.bc_weight_decay, self.iteration)
+            self.actor, lambda: self._normalised_demos(self.demos.sample(size)), weight,
+            standardized_advantage=bool(self.cfg.agent.ppo.normalize_advantage),
         )
 
-    def _pretrain_bc(self, steps: int) -> None:
-        """DAPG's optional behaviour-cloning phase: ``steps`` Adam steps on the (weighted) BC term alone."""
-        for _ in range(steps):
-            loss = self.bc_term()["loss_bc"]
-            self.optimizer.zero_grad()
-            loss.backward()
-            self.optimizer.step()
-        log.info("DAPG: behaviour-cloning pre-training, %d steps, NLL %.3f", steps, self.bc_term.pop_nll())
+    def _pretrain_bc(self) -> None:
+        """DAPG's first phase (and all of method=bc): the observation statistics start from the demonstrations',
+        then ``bc_pretrain_epochs`` epochs of behaviour cloning; the collectors start from both."""
+        method = self.cfg.method
+        vecnorm = next((t for t in self.env.transform if isinstance(t, VecNormV2)), None)
+        if vecnorm is not None:
+            if not vecnorm.initialized:
+                self.env.reset()
+            seeded = state_seeded_from(self.env.transform.state_dict(), self.demos.frames, vecnorm.decay)
+            self.env.transform.load_state_dict(seeded)
+            self._resume_env_state = copy.deepcopy(seeded)
+        nll = pretrain(
+            self.actor, lambda size: [self._normalised_demos(f) for f in self.demos.epoch(size)],
+            method.bc_pretrain_epochs, method.bc_pretrain_batch_size, method.bc_pretrain_lr,
+        )
+        log.info("behaviour cloning: %d epochs over %d demonstration frames (batch %d, lr %g), NLL %.3f -> %.3f",
+                 method.bc_pretrain_epochs, len(self.demos.frames), method.bc_pretrain_batch_size,
+                 method.bc_pretrain_lr, nll[0], nll[-1])
+        self.collection_actor.load_state_dict(self.actor.state_dict())
+        self._pretrain_due = False
+
+    @property
+    def complete(self) -> bool:
+        """Whether the run has done all it was set to: its frames, or for a run without reinforcement learning
+        (method=bc) its behaviour cloning."""
+        return self.frames >= self.cfg.collector.total_frames or not self.cfg.method.policy_gradient
 
     # ----- checkpoints --------------------------------------------------------------------------------
     def _load_resume_state(self) -> dict | None:
@@ -394,6 +425,11 @@ class Trainer:
 
         cfg = self.cfg
         total = cfg.collector.total_frames
+        if self._pretrain_due:
+            self._pretrain_bc()
+        if not cfg.method.policy_gradient:
+            self.save()
+            return self.summary([])
         remaining = total - self.frames
         if remaining <= 0:
             log.info("run already complete: %d frames of %d", self.frames, total)
@@ -410,10 +446,6 @@ class Trainer:
             # Building the collector reset the env, which fed the normaliser one more observation than the
             # interrupted run had seen at this point: put its statistics back.
             self.env.transform.load_state_dict(copy.deepcopy(self._resume_env_state))
-        if self.bc_term is not None:
-            self._fetch_worker_statistics(collector)
-        if self.bc_term is not None and self.iteration == 0 and cfg.method.bc_pretrain_steps:
-            self._pretrain_bc(cfg.method.bc_pretrain_steps)
         # Before the first batch: the pre-trained weights, and Ray's weight sync set up.
         self._push_weights(collector)
         self._reseed()
@@ -440,8 +472,7 @@ class Trainer:
                 # Into the optimiser, so that a checkpoint keeps an adapted rate for the next update after a resume.
                 self._set_lr(lr_after_update(ppo, lr, losses["kl_approx"]))
                 if self.bc_term is not None:
-                    losses["bc_nll"] = self.bc_term.pop_nll()
-                    losses["bc_weight"] = dapg_weight(cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, self.iteration)
+                    losses.update(self.bc_term.pop_stats())
                 self._push_weights(collector)
                 torch.set_num_threads(1)  # the in-process env and the policy's forward pass: one thread each
                 update_seconds = time.perf_counter() - update_tick
@@ -517,6 +548,7 @@ class Trainer:
         mean = lambda key: float(np.mean([r[key] for r in recent])) if recent else float("nan")  # noqa: E731
         return {
             "frames": self.frames,
+            "complete": self.complete,
             "wall_seconds": self.elapsed,
             "success_rate": mean("success_rate"),
             "lift_rate": mean("lift_rate"),
@@ -547,7 +579,8 @@ def _run(cfg: DictConfig) -> float:
     log_run_header(run)
     summary_path = run_dir / "summary.json"
     previous = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
-    if cfg.resume and previous.get("frames", 0) >= cfg.collector.total_frames and "evaluation" in previous:
+    finished = previous.get("complete", previous.get("frames", 0) >= cfg.collector.total_frames)
+    if cfg.resume and finished and "evaluation" in previous:
         # A resumed sweep job that finished and was evaluated before: nothing to redo. Its summary is enough, so
         # a sweep restored from its archive (results/, without checkpoints) skips the job too.
         print(f"train summary: run already complete and evaluated ({summary_path})")
@@ -555,7 +588,7 @@ def _run(cfg: DictConfig) -> float:
     trainer = Trainer(cfg, run_dir)
     try:
         summary = {"run": run, **trainer.train()}
-        if cfg.eval.after_training and trainer.frames >= cfg.collector.total_frames:
+        if cfg.eval.after_training and trainer.complete:
             from dexvip.evaluation.runs import evaluate_trainer
 
             summary["evaluation"] = evaluate_trainer(trainer, cfg.eval.after_training_episodes_per_object)

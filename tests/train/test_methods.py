@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from dexvip.demos import DemoError, load_demos, most_similar, read_demo_file, record
 from dexvip.sim.objects import load_object
@@ -49,6 +50,61 @@ def test_every_method_runs_the_smoke_experiment(method, tmp_path, demo_file):
     expected_terms = {k for k in ("succ", "aff", "touch", "com", "pose") if getattr(cfg.reward, k)}
     assert {k[len("reward_"):] for k in record_ if k.startswith("reward_")} == expected_terms
     assert ("bc_nll" in record_) == (method == "dapg")
+
+
+def _statistics(trainer):
+    from dexvip.envs.normalization import normaliser_prefix
+
+    state = trainer.env.transform.state_dict()
+    return {k: v.clone() for k, v in state[normaliser_prefix(state) + "_extra_state"].items()}
+
+
+def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path, demo_file):
+    """A new DAPG run: the normaliser's statistics move to the demonstrations' (count grows by their frames), then
+    behaviour cloning lowers their negative log-likelihood before any frame is collected."""
+    from dexvip.agents.bc import bc_loss
+    from dexvip.demos import load_demos
+
+    cfg = compose_config("experiment=smoke", "method=dapg", f"method.demos={demo_file}", "collector.total_frames=200",
+                         "eval.after_training=false", "method.bc_pretrain_epochs=3")
+    assert (cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, cfg.method.dapg_iteration_frames) == (0.01, 0.95, 40000)
+    trainer = Trainer(cfg, tmp_path)
+    try:
+        demos = load_demos(demo_file, [load_object("cup_standin")])
+        trainer.env.reset()
+        before_stats = _statistics(trainer)
+        before_nll = bc_loss(trainer.actor, trainer._normalised_demos(demos.frames)).item()
+        trainer._pretrain_bc()
+        after_stats = _statistics(trainer)
+        counts = [k for k in after_stats if k.startswith("count")]
+        assert all(int(after_stats[k] - before_stats[k]) == len(demos.frames) for k in counts)
+        mean_joint_pos = demos.frames["joint_pos"].mean(0)
+        weight = 1 - 0.9999 ** len(demos.frames)
+        expected = before_stats["loc.-|-.joint_pos"] * (1 - weight) + mean_joint_pos * weight
+        assert torch.allclose(after_stats["loc.-|-.joint_pos"], expected, atol=1e-5)
+        after_nll = bc_loss(trainer.actor, trainer._normalised_demos(demos.frames)).item()
+        assert after_nll < before_nll - 5.0
+        # The collectors act with the clone.
+        assert all(torch.equal(a, b) for a, b in zip(trainer.actor.parameters(), trainer.collection_actor.parameters()))
+        summary = trainer.train()  # no second cloning
+        assert summary["frames"] == 200
+    finally:
+        trainer.close()
+
+
+def test_bc_clones_and_is_evaluated_without_collecting_a_frame(tmp_path, demo_file):
+    result = subprocess.run(
+        [sys.executable, "-m", "dexvip.train", "experiment=smoke", "method=bc", f"method.demos={demo_file}",
+         "method.bc_pretrain_epochs=2", "eval.after_training_episodes_per_object=1", f"hydra.run.dir={tmp_path}"],
+        cwd=REPO, capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["frames"] == 0 and summary["complete"] is True
+    assert 0.0 <= summary["evaluation"]["success"] <= 100.0
+    assert len((tmp_path / "eval" / "episodes.csv").read_text().splitlines()) >= 2
+    assert not (tmp_path / "metrics.jsonl").exists() or not (tmp_path / "metrics.jsonl").read_text().strip()
+    assert (tmp_path / "checkpoints" / "last.pt").is_file()
 
 
 def test_dapg_behaviour_cloning_loss_falls_during_training(tmp_path, demo_file):

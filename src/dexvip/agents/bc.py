@@ -1,9 +1,11 @@
-"""Behaviour cloning on demonstrations, the imitation half of DAPG (Rajeswaran et al. 2018).
+"""Behaviour cloning on demonstrations: DAPG's two phases (Rajeswaran et al., RSS 2018) and the BC baseline.
 
-DAPG adds to the policy-gradient objective a behaviour-cloning term on demonstration state–action pairs,
-weighted ``λ0 · λ1^k`` at iteration ``k``: early updates lean on the demonstrations, later ones on the
-reward. Here the term is the mean negative log-likelihood of the demonstrated actions under the current
-policy, on observations normalised with the training env's current statistics.
+DAPG first clones the demonstrations (a few epochs of supervised learning), then runs policy gradient with an
+augmented term on the demonstration state–action pairs weighted ``w = λ0 · λ1^k · max A``: ``k`` the DAPG
+iteration, ``max A`` the largest advantage of the iteration's own samples, so the demonstrations weigh as much
+as the best action the policy found, and less at every iteration. Here the term is the mean negative
+log-likelihood of the demonstrated actions under the current policy (the policy-gradient form of DAPG's
+``∇ log π(a|s) w`` over the demonstrations), on observations normalised with the training env's statistics.
 """
 
 from __future__ import annotations
@@ -15,9 +17,10 @@ from tensordict import TensorDictBase
 from torchrl.modules import ProbabilisticActor
 
 
-def dapg_weight(initial: float, decay: float, iteration: int) -> float:
-    """``λ0 · λ1^k``: the weight of the behaviour-cloning term at iteration ``k`` (0-based)."""
-    return initial * decay**iteration
+def dapg_weight(initial: float, decay: float, frames: int, iteration_frames: int, max_advantage: float) -> float:
+    """``λ0 · λ1^k · max A`` with ``k = frames // iteration_frames``: the weight of the behaviour-cloning term
+    after ``frames`` collected frames, DAPG's iteration being ``iteration_frames`` of them."""
+    return initial * decay ** (frames // iteration_frames) * max_advantage
 
 
 def bc_loss(actor: ProbabilisticActor, demos: TensorDictBase) -> torch.Tensor:
@@ -26,27 +29,72 @@ def bc_loss(actor: ProbabilisticActor, demos: TensorDictBase) -> torch.Tensor:
     return -distribution.log_prob(demos["action"]).mean()
 
 
+def max_advantage(batch: TensorDictBase, standardized: bool) -> float:
+    """The largest advantage of ``batch`` (``"advantage"``, written by GAE), standardised over the batch when the
+    policy-gradient term sees it standardised, so that DAPG's weight and that term share a scale."""
+    advantage = batch["advantage"]
+    if standardized:
+        advantage = (advantage - advantage.mean()) / advantage.std().clamp_min(1e-8)
+    return float(advantage.max())
+
+
+def pretrain(
+    actor: ProbabilisticActor,
+    sample_epoch: Callable[[int], list[TensorDictBase]],
+    epochs: int,
+    batch_size: int,
+    lr: float,
+) -> list[float]:
+    """DAPG's behaviour-cloning phase: ``epochs`` passes over the demonstrations in shuffled minibatches of
+    ``batch_size`` (``sample_epoch(batch_size)`` returns one epoch's minibatches), one Adam step of rate ``lr`` on
+    each minibatch's negative log-likelihood, with an optimiser of its own (the RL phase's starts afresh, as in
+    DAPG). Returns the mean negative log-likelihood of every epoch."""
+    optimizer = torch.optim.Adam(actor.parameters(), lr=lr)
+    history = []
+    for _ in range(epochs):
+        total, count = 0.0, 0
+        for minibatch in sample_epoch(batch_size):
+            nll = bc_loss(actor, minibatch)
+            optimizer.zero_grad()
+            nll.backward()
+            optimizer.step()
+            total += nll.item()
+            count += 1
+        history.append(total / max(count, 1))
+    return history
+
+
 class BehaviourCloningTerm:
-    """An auxiliary term for ``ppo_update``: ``weight() * bc_loss`` on a fresh demo minibatch per call.
+    """DAPG's augmented term for ``ppo_update``: called with the epoch's batch (advantages written), it returns
+    ``weight(max A) * bc_loss`` on a fresh demo minibatch (``loss_bc``, what is minimised) and keeps the mean
+    unweighted negative log-likelihood and weight since the last ``pop_stats()``."""
 
-    It returns the weighted term (``loss_bc``, what is minimised) and keeps the mean unweighted negative
-    log-likelihood since the last ``pop_nll()`` (``bc_nll``, what shows whether imitation improves).
-    """
-
-    def __init__(self, actor: ProbabilisticActor, sample_demos: Callable[[], TensorDictBase], weight: Callable[[], float]):
+    def __init__(
+        self,
+        actor: ProbabilisticActor,
+        sample_demos: Callable[[], TensorDictBase],
+        weight: Callable[[float], float],
+        standardized_advantage: bool,
+    ):
         self._actor = actor
         self._sample = sample_demos
         self._weight = weight
+        self._standardized = standardized_advantage
         self._nll_sum = 0.0
+        self._weight_sum = 0.0
         self._calls = 0
 
-    def __call__(self) -> dict[str, torch.Tensor]:
+    def __call__(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
+        weight = self._weight(max_advantage(batch, self._standardized))
         nll = bc_loss(self._actor, self._sample())
         self._nll_sum += nll.item()
+        self._weight_sum += weight
         self._calls += 1
-        return {"loss_bc": self._weight() * nll}
+        return {"loss_bc": weight * nll}
 
-    def pop_nll(self) -> float:
-        mean = self._nll_sum / max(self._calls, 1)
-        self._nll_sum, self._calls = 0.0, 0
-        return mean
+    def pop_stats(self) -> dict[str, float]:
+        """``bc_nll`` (whether imitation holds) and ``bc_weight`` (the term's mean weight) since the last call."""
+        calls = max(self._calls, 1)
+        stats = {"bc_nll": self._nll_sum / calls, "bc_weight": self._weight_sum / calls}
+        self._nll_sum, self._weight_sum, self._calls = 0.0, 0.0, 0
+        return stats

@@ -147,14 +147,15 @@ def ppo_update(
     epochs: int,
     minibatch_size: int,
     max_grad_norm: float,
-    auxiliary: Callable[[], dict[str, torch.Tensor]] | None = None,
+    auxiliary: Callable[[TensorDictBase], dict[str, torch.Tensor]] | None = None,
     advantage_per_epoch: bool = True,
     max_kl: float | None = None,
 ) -> dict[str, float]:
     """Run ``epochs`` passes of minibatch PPO over ``batch``; return the means over the minibatch steps.
 
-    ``auxiliary``, if given, is called at every minibatch and returns extra weighted loss terms (e.g. DAPG's
-    behaviour cloning, ``{"loss_bc": ...}``) that are added to the minimised total and averaged like the rest.
+    ``auxiliary``, if given, is called at every minibatch with the epoch's flattened batch (its advantages
+    written) and returns extra weighted loss terms (e.g. DAPG's behaviour cloning, ``{"loss_bc": ...}``) that are
+    added to the minimised total and averaged like the rest.
 
     ``batch`` is collector data with time as its last batch dimension (e.g. ``[envs, T]``), holding the
     actor's ``action_log_prob`` and the ``"next"`` observations, rewards and done flags. GAE is computed with
@@ -195,7 +196,7 @@ def ppo_update(
                 stopped = True
                 break
             total = sum(out[term] for term in LOSS_TERMS)
-            extra = auxiliary() if auxiliary is not None else {}
+            extra = auxiliary(flat) if auxiliary is not None else {}
             for term, value in extra.items():
                 total = total + value
                 sums[term] += value.item()

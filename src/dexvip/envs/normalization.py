@@ -192,3 +192,32 @@ def normaliser_prefix(state: dict) -> str | None:
         if name.endswith("._extra_state") and isinstance(value, dict) and any(_STATISTIC_SEPARATOR in k for k in value):
             return name.removesuffix("_extra_state")
     return None
+
+
+def state_seeded_from(state: dict, frames: TensorDictBase, decay: float) -> dict:
+    """The state dict of an env's transforms (``state``) with its observation statistics updated by ``frames``
+    (raw observations, batch ``[M]``) as ``VecNormV2`` updates them on one batch of M observations: the count
+    grows by M, the means of the values and of their squares move towards the frames' by ``1 - decay^M``. A
+    noise-free copy (``true_<key>``) takes the frames of ``<key>`` (demonstrations are noise-free); a key the
+    frames lack raises ``KeyError`` naming it. Why: a policy cloned from demonstrations reads them on the scale
+    of these statistics, and with those of the first reset alone (touch and velocities all but constant) that
+    scale is meaningless and moves under it as soon as training collects."""
+    prefix = normaliser_prefix(state)
+    if prefix is None:
+        raise KeyError("no observation normaliser in this run")
+    statistics = dict(state[prefix + "_extra_state"])
+    n = len(frames)
+    weight = 1 - decay**n
+    for name in list(statistics):
+        kind, key = name.split(_STATISTIC_SEPARATOR, 1)
+        if kind != "count":
+            continue
+        source = key.removeprefix(TRUE_STATE_PREFIX)
+        if source not in frames.keys():
+            raise KeyError(f"observation {source!r}")
+        values = frames[source].to(statistics[f"loc{_STATISTIC_SEPARATOR}{key}"].dtype)
+        for stat, target in (("loc", values.mean(dim=0)), ("var", values.pow(2).mean(dim=0))):
+            entry = f"{stat}{_STATISTIC_SEPARATOR}{key}"
+            statistics[entry] = statistics[entry].clone().lerp_(target.reshape(statistics[entry].shape), weight)
+        statistics[name] = statistics[name].clone() + n
+    return {**state, prefix + "_extra_state": statistics}

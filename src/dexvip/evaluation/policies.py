@@ -79,12 +79,12 @@ def load_policy(
     from omegaconf.errors import OmegaConfBaseException
 
     from dexvip.agents.models import make_actor_critic
-    from dexvip.config import Config
+    from dexvip.config import Config, without_retired_keys
 
     state = load_checkpoint(checkpoint)
     try:
         # On the current schema, so fields added since the run was trained take their defaults.
-        cfg = OmegaConf.merge(OmegaConf.structured(Config), state["config"])
+        cfg = OmegaConf.merge(OmegaConf.structured(Config), without_retired_keys(state["config"]))
         # The learner's settings (agent.ppo) do not change how the policy acts: those added since the run was
         # trained may stay unset.
         missing = sorted(key for key in OmegaConf.missing_keys(cfg) if not key.startswith("agent.ppo."))
