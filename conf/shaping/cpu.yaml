@@ -4,6 +4,10 @@
 # - R_lift (weight 20): pays for every centimetre the grasped object rises; R_succ pays as much for an
 #   object scooped onto fingers lying on the table as for one held in the air.
 # - R_table (weight 1): -1 while the hand touches the table, a local optimum of R_aff and R_touch.
+# - R_reach (weight 1): minus how far (m) the hand is beyond 10 cm of the object's centre of mass. Without it a
+#   success-only reward (noprior, dapg) and R_touch pay a hand that leaves as much as one that hovers by the
+#   object, and R_table makes leaving the better return (tests/rewards/test_landscape.py pins the order
+#   grasp > hover > flee, grasp > knock-off, grasp > scoop for every method).
 # - the touch gate of R_touch and R_pose at 10% of the sensors instead of the paper's 30%, which a policy that
 #   has not yet learned to wrap the object never reaches (so the hand-pose prior would never act).
 shaping:
@@ -11,4 +15,6 @@ shaping:
 reward:
   lift: 20.0
   table: 1.0
+  reach: 1.0
+  reach_radius: 0.1
   touch_fraction_threshold: 0.1

@@ -159,6 +159,9 @@ class RewardConfig:
     table: float = 0.0
     # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
     table_while_grasped: bool = False
+    # R_reach: minus how far (m) the hand is beyond reach_radius of the object's centre of mass.
+    reach: float = 0.0
+    reach_radius: float = 0.1
     aff_threshold: float = 0.0
     aff_distance_cap: Optional[float] = None
     touch_fraction_threshold: float = 0.3

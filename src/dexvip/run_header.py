@@ -18,7 +18,7 @@ from dexvip.sim.world import action_mode_name, choice_name, load_assets
 # The training app's logger: the header is the first lines of a run's train.log.
 log = logging.getLogger("dexvip.train")
 
-REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table")
+REWARD_WEIGHTS = ("succ", "aff", "pose", "touch", "com", "lift", "table", "reach")
 
 
 def override_text(value) -> str:
@@ -72,6 +72,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "method": cfg.method.name,
         "description": cfg.method.description,
         "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
+        "reach_radius_m": float(reward.reach_radius),
         "table_while_grasped": bool(reward.table_while_grasped),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
@@ -112,6 +113,8 @@ def log_run_header(run: dict) -> None:
     """The run's description in a few lines, what its experiment preset sets and what the command line changes
     (which wins over the preset: e.g. one noise source's sigma set to 0 under ``noise=heavy``)."""
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
+    if "reach" in run["reward_weights"]:
+        when["reach"] = f" (beyond {run['reach_radius_m']:g} m)"
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
              run["seed"], run["total_frames"])

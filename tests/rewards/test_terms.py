@@ -10,6 +10,7 @@ from dexvip.rewards import (
     ComReward,
     LiftReward,
     PoseReward,
+    ReachReward,
     RewardFunction,
     SuccessReward,
     TouchReward,
@@ -133,6 +134,14 @@ def test_com_reward_rises_as_the_hand_nears_the_object():
     assert values[0] < values[1] < values[2] <= 0
 
 
+def test_reach_reward_is_flat_within_its_radius_and_minus_the_excess_beyond():
+    com = np.array([0.0, 0.0, 0.05])
+    at = lambda d: quantities(object_com=com, hand_points=np.tile(com + [0.0, d, 0.0], (10, 1)))  # noqa: E731
+    reach = ReachReward(radius=0.1)
+    assert reach(at(0.0)) == 0.0 and reach(at(0.09)) == 0.0
+    assert reach(at(0.3)) == pytest.approx(-0.2) and reach(at(0.8)) == pytest.approx(-0.7)
+
+
 def test_reward_function_weights_and_reports_terms():
     function = RewardFunction([(2.0, SuccessReward()), (0.5, TouchReward(0.3)), (0.0, ComReward())])
     total, terms = function(quantities(grasped=True, touch_fraction=0.5))
@@ -144,7 +153,7 @@ def test_reward_function_weights_and_reports_terms():
 def test_every_reward_option_builds_its_terms(name):
     cfg = compose_config(f"reward={name}")
     function = make_reward_function(cfg.reward, lambda object_name: TARGET)
-    expected = {k for k in ("succ", "aff", "touch", "com", "pose", "lift", "table") if getattr(cfg.reward, k)}
+    expected = {k for k in ("succ", "aff", "touch", "com", "pose", "lift", "table", "reach") if getattr(cfg.reward, k)}
     assert set(function.term_names) == expected
 
 

@@ -11,6 +11,7 @@ from dexvip.rewards.terms import (
     ComReward,
     LiftReward,
     PoseReward,
+    ReachReward,
     RewardFunction,
     SuccessReward,
     TablePenalty,
@@ -19,14 +20,14 @@ from dexvip.rewards.terms import (
 )
 
 __all__ = [
-    "AffordanceReward", "ComReward", "LiftReward", "PoseReward", "RewardFunction", "SuccessReward", "TablePenalty", "TouchReward",
+    "AffordanceReward", "ComReward", "LiftReward", "PoseReward", "ReachReward", "RewardFunction", "SuccessReward", "TablePenalty", "TouchReward",
     "chamfer_distance", "make_reward_function",
 ]
 
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``, ``table``; ``table_while_grasped`` for R_table).
+    ``lift``, ``table``, ``reach``; ``table_while_grasped`` for R_table, ``reach_radius`` for R_reach).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -37,6 +38,7 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height)),
         (reward_cfg.table, TablePenalty(while_grasped=bool(reward_cfg.table_while_grasped))),
+        (reward_cfg.reach, ReachReward(radius=reward_cfg.reach_radius)),
     ]
     if reward_cfg.pose:
         if target_pose is None:

@@ -137,6 +137,26 @@ class TablePenalty:
         return -1.0 if q.hand_table_contact else 0.0
 
 
+@dataclasses.dataclass(frozen=True)
+class ReachReward:
+    """R_reach, a shaping term of ours (not in the paper): minus how far (m) the mean of the 10 hand points is
+    beyond ``radius`` of the object's centre of mass; 0 within it.
+
+    Without it a reward of success alone (noprior, DAPG) pays a hand that hovers by the object exactly as much
+    as one that leaves, 0, and with R_table's charge for touching the table on the way leaving is the better
+    return; R_touch pays nothing until contact either. Flat within ``radius`` (about an object's size), it says
+    "come near" and nothing of where to grasp, which stays the method's own terms' business (unlike R_com,
+    which pays for the centre of mass itself).
+    """
+
+    radius: float
+    name: str = "reach"
+
+    def __call__(self, q: StepQuantities) -> float:
+        distance = float(np.linalg.norm(q.hand_points.mean(axis=0) - q.object_com))
+        return -max(distance - self.radius, 0.0)
+
+
 class PoseReward:
     """R_pose: minus the hierarchically weighted mean absolute joint-angle error (rad) between the hand and
     the object's target pose from the priors, applied only while at least ``fraction`` of the touch sensors
