@@ -30,6 +30,8 @@ REPO = paths.repo_root()
 # The smoke world without normalisation (a checkpoint saved before any step has no statistics to normalise with).
 SMOKE = ("experiment=smoke", "collector.normalize_observations=false", "eval.after_training=false")
 GARBAGE = b"\x00garbage" * 50
+# A folder no one can create, root included (a virtual file system).
+UNCREATABLE = "/proc/dexvip_output"
 
 
 def older_checkpoint_of(commit: str) -> Callable[[dict], None]:
@@ -428,6 +430,34 @@ CASES.update({
     "command: python -m dexvip.train collector.total_frames=-5": lambda ws: (
         command("dexvip.train", "experiment=smoke", "collector.total_frames=-5", f"hydra.run.dir={ws.tmp}"),
         "collector.total_frames=-5: must be > 0"),
+    "command: python -m dexvip.train with a run folder that cannot be created": lambda ws: (
+        command("dexvip.train", "experiment=smoke", f"hydra.run.dir={UNCREATABLE}"),
+        f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
+    "command: python -m dexvip.train -m with a sweep folder that cannot be created": lambda ws: (
+        command("dexvip.train", "-m", "experiment=smoke", "seed=0,1", f"hydra.sweep.dir={UNCREATABLE}"),
+        f"hydra.sweep.dir={UNCREATABLE}: cannot create the folder"),
+    "command: python -m dexvip.evaluate with a run folder that cannot be created": lambda ws: (
+        command("dexvip.evaluate", f"checkpoint={ws.checkpoint}", f"hydra.run.dir={UNCREATABLE}"),
+        f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
+    "command: python -m dexvip.sim.oracle with a run folder that cannot be created": lambda ws: (
+        command("dexvip.sim.oracle", "objects=smoke", f"hydra.run.dir={UNCREATABLE}"),
+        f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
+    "command: python -m dexvip.affordance with an output folder that cannot be created": lambda ws: (
+        command("dexvip.affordance", "evaluate", f"out_dir={UNCREATABLE}"),
+        f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
+    "command: python -m dexvip.affordance evaluate on a corrupt model": lambda ws: (
+        command("dexvip.affordance", "evaluate", f"train.checkpoint={ws.write('model.pt', GARBAGE)}", f"out_dir={ws.tmp}"),
+        "model.pt cannot be read (UnpicklingError): torn or not a dexvip affordance model"),
+    "command: python -m dexvip.affordance score on a corrupt model": lambda ws: (
+        command("dexvip.affordance", "score", f"train.checkpoint={ws.write('model.pt', GARBAGE)}", f"out_dir={ws.tmp}"),
+        "model.pt cannot be read (UnpicklingError)"),
+    "priors estimate --out in a folder that cannot be created": lambda ws: (
+        priors("estimate", str(ws.npy("mug/pose.npy", (21, 3))), "--out", f"{UNCREATABLE}/r.npz"),
+        f"--out {UNCREATABLE}/r.npz: cannot create its folder"),
+    "demos record --out in a folder that cannot be created": lambda ws: (
+        demos("experiment=smoke", "--out", f"{UNCREATABLE}/d.npz"), f"--out {UNCREATABLE}/d.npz: cannot create its folder"),
+    "evaluation.oracle --out that cannot be created": lambda ws: (
+        oracle_evaluation("experiment=smoke", "--out", UNCREATABLE), f"--out {UNCREATABLE}: cannot create its folder"),
     "command: python -m dexvip.train resume=true without a checkpoint": lambda ws: (
         command("dexvip.train", "experiment=smoke", "resume=true", f"hydra.run.dir={ws.tmp}"),
         f"no checkpoint to resume at {ws.tmp / 'checkpoints' / 'last.pt'} (resume=auto"),
@@ -462,10 +492,17 @@ def _last_line(text: str) -> str:
     return lines[-1] if lines else ""
 
 
-@pytest.mark.parametrize("name", CASES)
+# Cases whose last line itself must name the input at fault (not only a line printed before it): a command, and
+# the hand-pose estimation, which skips bad files one by one and then finds nothing.
+NAMED_ON_THE_LAST_LINE = ("command:", "priors estimate")
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(name, marks=pytest.mark.slow) if name.startswith("command:") else name for name in CASES]
+)
 def test_bad_input_ends_in_one_line_naming_it(name, tmp_path, request, capsys):
     call, expected = CASES[name](Workspace(tmp_path, request))
     message, said = failure(call, capsys)
     assert "Traceback" not in said, said[-3000:]
     assert message and "\n" not in message, said[-3000:]
-    assert expected in said, said[-3000:]
+    assert expected in (message if name.startswith(NAMED_ON_THE_LAST_LINE) else said), said[-3000:]

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import functools
+import os
 import re
 import sys
 from collections.abc import Callable
+
+from hydra.experimental.callback import Callback
 
 _RANGE = re.compile(r"^(?P<key>[\w.]*seed)=(?P<low>-?\d+)\.\.(?P<high>-?\d+)$")
 
@@ -46,8 +49,28 @@ def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None 
 
     ignore_unavoidable_warnings()
     prepare_argv()
+    sys.argv.append(f"+hydra.callbacks.writable_output_dir._target_={__name__}.WritableOutputDirectory")
     register_schemas(schemas or {})
     hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(one_line_errors(task))()
+
+
+class WritableOutputDirectory(Callback):
+    """Creates a run's (or a sweep's) output folder before Hydra does: one that cannot be created (a read-only or
+    virtual file system, a file in the way) ends the program on one line naming the key and the folder, where
+    Hydra's own attempt would print a traceback. Every entry point of ``run_hydra`` has it."""
+
+    def on_run_start(self, config, **kwargs) -> None:
+        _make_output_dir(config.hydra.run.dir, "hydra.run.dir")
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        _make_output_dir(config.hydra.sweep.dir, "hydra.sweep.dir")
+
+
+def _make_output_dir(folder: str, key: str) -> None:
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise SystemExit(f"error: {key}={folder}: cannot create the folder ({error.strerror or error})") from None
 
 
 def one_line_errors(task: Callable) -> Callable:

@@ -293,6 +293,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "oracle": OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle,
     })
     try:
+        paths.prepare_output(args.out, "--out")
         check_run_config(train_cfg)
         if args.objects is None:
             assets = list(load_assets(train_cfg.objects))

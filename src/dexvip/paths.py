@@ -61,3 +61,17 @@ def code_version() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip() or None
+
+
+def prepare_output(path: str | os.PathLike, option: str, folder: bool = False) -> Path:
+    """Create the folder an output goes to (``path`` itself with ``folder``, else its parent) before any work is
+    done, so that an output that cannot be written is a one-line error naming ``option`` and the path at once,
+    not a traceback after the work."""
+    from dexvip.errors import UserError
+
+    path = Path(path)
+    try:
+        (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"{option} {path}: cannot create its folder ({error.strerror or error})") from None
+    return path

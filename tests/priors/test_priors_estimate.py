@@ -111,4 +111,6 @@ def test_without_mediapipe_images_are_skipped_with_one_line_and_keypoint_files_s
     captured = capsys.readouterr()
     assert (f"skipped {tmp_path / 'frame.jpg'}: hand-pose estimation from images and videos needs MediaPipe: "
             "pip install 'dexvip[video]'") in captured.out
-    assert captured.err.strip() == f"error: no hand poses found; {tmp_path / 's.npz'} not written"
+    assert captured.err.strip() == (f"error: no hand poses found ({tmp_path / 'frame.jpg'}: hand-pose estimation from "
+                                    f"images and videos needs MediaPipe: pip install 'dexvip[video]'); "
+                                    f"{tmp_path / 's.npz'} not written")

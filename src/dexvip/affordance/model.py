@@ -78,6 +78,7 @@ def load_model(path) -> tuple[AffordanceUNet, dict]:
         saved = torch.load(path, map_location="cpu", weights_only=True)
         model = AffordanceUNet(**saved["config"])
         model.load_state_dict(saved["state_dict"])
-    except (OSError, RuntimeError, KeyError, TypeError, EOFError) as error:
-        raise UserError(f"affordance model {path} is unreadable: {error}") from None
+    except Exception as error:  # torch raises many types for a torn or foreign file (an UnpicklingError among them)
+        raise UserError(f"affordance model {path} cannot be read ({type(error).__name__}): torn or not a dexvip "
+                        "affordance model (python -m dexvip.affordance train writes one)") from None
     return model.eval(), saved.get("metadata", {})

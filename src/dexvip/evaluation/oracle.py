@@ -91,6 +91,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
             cfg = compose("config", overrides=list(args.overrides))
         check_run_config(cfg)
+        paths.prepare_output(args.out, "--out", folder=True)
         params = OmegaConf.to_container(OmegaConf.load(paths.conf_dir() / "oracle.yaml").oracle)
         evaluation = evaluate_oracle(cfg, params, args.episodes_per_object, args.out, args.workers)
     except (HydraException, OmegaConfBaseException) as error:

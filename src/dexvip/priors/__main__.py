@@ -133,7 +133,8 @@ def _estimate(args: argparse.Namespace, echo: Callable[[str], None]) -> None:
     records = collect_records(args.inputs, options, summary, args.object)
     echo(summary.text())
     if not records:
-        raise CommandFailed(f"no hand poses found; {args.out} not written")
+        found_in = f" ({summary.skipped_text()})" if summary.skipped else ""
+        raise CommandFailed(f"no hand poses found{found_in}; {args.out} not written")
     save_records(args.out, records, {"synthetic": False, "estimator": "mediapipe/keypoint files/frankmocap",
                                      "stride": args.stride})
     echo(f"wrote {len(records)} records to {args.out}")
@@ -158,7 +159,8 @@ def _build(args: argparse.Namespace, echo: Callable[[str], None]) -> None:
              f"{prior.outliers} outliers")
     echo(summary.text())
     if not priors.objects:
-        raise CommandFailed(f"no object has a prior; {args.out} not written")
+        skipped = f" ({summary.skipped_text()})" if summary.skipped else ""
+        raise CommandFailed(f"no object has a prior{skipped}; {args.out} not written")
     write_priors(priors, args.out)
     echo(f"wrote priors for {len(priors.objects)} objects to {args.out}")
     if args.poses:
@@ -241,10 +243,16 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None, echo: Callable[[str], None] = print) -> int:
+    from dexvip.errors import UserError
+    from dexvip.paths import prepare_output
+
     args = make_parser().parse_args(argv)
     try:
+        for option in ("out", "poses"):
+            if getattr(args, option, None):
+                prepare_output(getattr(args, option), f"--{option}")
         args.run(args, echo)
-    except CommandFailed as error:
+    except (CommandFailed, UserError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
     return 0

@@ -80,6 +80,12 @@ class Summary:
         if self.echo is not None:
             self.echo(f"note {message}")
 
+    def skipped_text(self, limit: int = 3) -> str:
+        """The skipped items with their reasons on one line (the first ``limit``, then how many more)."""
+        shown = "; ".join(f"{item}: {reason}" for item, reason in self.skipped[:limit])
+        more = len(self.skipped) - limit
+        return shown + (f"; and {more} more" if more > 0 else "")
+
     def text(self) -> str:
         lines = [f"{self.stage}: processed {self.processed}, skipped {len(self.skipped)}"]
         by_reason = collections.Counter(_reason_kind(reason) for _, reason in self.skipped)
