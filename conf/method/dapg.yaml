@@ -24,10 +24,13 @@ method:
   # batches, so the term lives as long in frames as in the paper's sample count (lambda1^k: 0.60 at 400k frames,
   # 0.28 at 1M, 0.10 at 1.8M).
   dapg_iteration_frames: 40000
-  # Behaviour-cloning pre-training, the published recipe (hand_dapg's job configs): 5 epochs, batch 32, lr 1e-3.
+  # Behaviour-cloning pre-training, the published recipe (hand_dapg's job script and configs: mjrl's BC with the
+  # mean squared error of the mean action, 5 epochs, batch 32, lr 1e-3, then the policy's std set to the
+  # demonstrated actions' per dimension).
   bc_pretrain_epochs: 5
   bc_pretrain_batch_size: 32
   bc_pretrain_lr: 1.0e-3
+  bc_std_from_demos: true
   # A demonstration file (format: dexvip.demos), or null: record the scripted oracle's on first use, in this
   # run's world and action mode, demos_per_object per object (those that lift the object are kept), cached
   # under ~/.cache/dexvip/demos/ (DEXVIP_CACHE). Objects without a lifting demonstration borrow the most

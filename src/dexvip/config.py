@@ -230,6 +230,8 @@ class MethodConfig:
     bc_pretrain_epochs: int = 0
     bc_pretrain_batch_size: int = 32
     bc_pretrain_lr: float = 1.0e-3
+    # After cloning, a learned action std is set to the demonstrated actions' (DAPG's published code).
+    bc_std_from_demos: bool = True
     # Demonstration file; None records the oracle's on first use (cached; dexvip.demos).
     demos: Optional[str] = None
     demos_per_object: int = 25

@@ -255,13 +255,16 @@ class Trainer:
             seeded = state_seeded_from(self.env.transform.state_dict(), self.demos.frames, vecnorm.decay)
             self.env.transform.load_state_dict(seeded)
             self._resume_env_state = copy.deepcopy(seeded)
-        nll = pretrain(
+        error = pretrain(
             self.actor, lambda size: [self._normalised_demos(f) for f in self.demos.epoch(size)],
-            method.bc_pretrain_epochs, method.bc_pretrain_batch_size, method.bc_pretrain_lr,
+            self.demos.frames["action"] if method.bc_std_from_demos else None, method.bc_pretrain_epochs,
+            method.bc_pretrain_batch_size, method.bc_pretrain_lr,
         )
-        log.info("behaviour cloning: %d epochs over %d demonstration frames (batch %d, lr %g), NLL %.3f -> %.3f",
-                 method.bc_pretrain_epochs, len(self.demos.frames), method.bc_pretrain_batch_size,
-                 method.bc_pretrain_lr, nll[0], nll[-1])
+        std = (f"set to the demonstrations' (mean {float(self.demos.frames['action'].std(dim=0).mean()):.3f})"
+               if method.bc_std_from_demos else "kept (method.bc_std_from_demos=false)")
+        log.info("behaviour cloning: %d epochs over %d demonstration frames (batch %d, lr %g), mean action's "
+                 "squared error %.4f -> %.4f; the action std %s", method.bc_pretrain_epochs, len(self.demos.frames),
+                 method.bc_pretrain_batch_size, method.bc_pretrain_lr, error[0], error[-1], std)
         self.collection_actor.load_state_dict(self.actor.state_dict())
         self._pretrain_due = False
 

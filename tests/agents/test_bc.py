@@ -7,7 +7,14 @@ import torch
 from agent_helpers import paper_model_cfg, paper_ppo_cfg, random_obs, synthetic_rollout
 from tensordict import TensorDict
 
-from dexvip.agents.bc import BehaviourCloningTerm, bc_loss, dapg_weight, max_advantage, pretrain
+from dexvip.agents.bc import (
+    BehaviourCloningTerm,
+    bc_loss,
+    bc_mean_squared_error,
+    dapg_weight,
+    max_advantage,
+    pretrain,
+)
 from dexvip.agents.models import make_actor_critic
 from dexvip.agents.ppo import make_ppo_loss, ppo_update
 
@@ -36,11 +43,11 @@ def _demos(actor, n=256, seed=0):
     return frames
 
 
-def test_pretraining_clones_the_demonstrations_its_epochs_lowering_their_likelihood_loss():
+def test_pretraining_fits_the_mean_action_and_sets_the_std_to_the_demonstrations():
     torch.manual_seed(0)
     actor, _ = make_actor_critic(paper_model_cfg(learned_std=True, init_std=0.5, bounded_mean=True), "state")
     demos = _demos(actor)
-    before = bc_loss(actor, demos).item()
+    before = bc_mean_squared_error(actor, demos).item()
     order = torch.Generator().manual_seed(1)
     seen = []
 
@@ -49,10 +56,21 @@ def test_pretraining_clones_the_demonstrations_its_epochs_lowering_their_likelih
         seen.append(sum(len(i) for i in index))
         return [demos[i] for i in index]
 
-    history = pretrain(actor, epoch, epochs=5, batch_size=32, lr=1e-3)
+    history = pretrain(actor, epoch, demos["action"], epochs=5, batch_size=32, lr=1e-3)
     assert seen == [256] * 5 and len(history) == 5
-    assert history[-1] < history[0]
-    assert bc_loss(actor, demos).item() < before - 5.0
+    assert history[-1] < history[0] and bc_mean_squared_error(actor, demos).item() < 0.5 * before
+    scale = actor.get_dist(demos[:4].clone(False)).stddev[0]
+    assert torch.allclose(scale, demos["action"].std(dim=0), rtol=1e-5)
+
+
+def test_a_fixed_std_or_one_not_asked_to_follow_the_demonstrations_is_left_as_it_is():
+    torch.manual_seed(0)
+    for model, actions, std in ((paper_model_cfg(), True, 1.0), (paper_model_cfg(learned_std=True, init_std=0.5), False, 0.5)):
+        actor, _ = make_actor_critic(model, "state")
+        demos = _demos(actor)
+        pretrain(actor, lambda size, d=demos: [d], demos["action"] if actions else None, epochs=1, batch_size=256,
+                 lr=1e-3)
+        assert torch.allclose(actor.get_dist(demos[:2].clone(False)).stddev, torch.full((2, 30), std))
 
 
 def test_the_term_in_a_ppo_update_pulls_the_policy_to_the_demonstrations_in_proportion_to_its_weight():

@@ -61,19 +61,19 @@ def _statistics(trainer):
 
 def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path, demo_file):
     """A new DAPG run: the normaliser's statistics move to the demonstrations' (count grows by their frames), then
-    behaviour cloning lowers their negative log-likelihood before any frame is collected."""
-    from dexvip.agents.bc import bc_loss
+    behaviour cloning fits their mean action and sets the std to theirs, before any frame is collected."""
+    from dexvip.agents.bc import bc_mean_squared_error
     from dexvip.demos import load_demos
 
     cfg = compose_config("experiment=smoke", "method=dapg", f"method.demos={demo_file}", "collector.total_frames=200",
-                         "eval.after_training=false", "method.bc_pretrain_epochs=3")
+                         "eval.after_training=false", "method.bc_pretrain_epochs=3", "agent.model.learned_std=true")
     assert (cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, cfg.method.dapg_iteration_frames) == (0.01, 0.95, 40000)
     trainer = Trainer(cfg, tmp_path)
     try:
         demos = load_demos(demo_file, [load_object("cup_standin")])
         trainer.env.reset()
         before_stats = _statistics(trainer)
-        before_nll = bc_loss(trainer.actor, trainer._normalised_demos(demos.frames)).item()
+        before_error = bc_mean_squared_error(trainer.actor, trainer._normalised_demos(demos.frames)).item()
         trainer._pretrain_bc()
         after_stats = _statistics(trainer)
         counts = [k for k in after_stats if k.startswith("count")]
@@ -82,8 +82,10 @@ def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path
         weight = 1 - 0.9999 ** len(demos.frames)
         expected = before_stats["loc.-|-.joint_pos"] * (1 - weight) + mean_joint_pos * weight
         assert torch.allclose(after_stats["loc.-|-.joint_pos"], expected, atol=1e-5)
-        after_nll = bc_loss(trainer.actor, trainer._normalised_demos(demos.frames)).item()
-        assert after_nll < before_nll - 5.0
+        normalised = trainer._normalised_demos(demos.frames)
+        assert bc_mean_squared_error(trainer.actor, normalised).item() < 0.5 * before_error
+        stddev = trainer.actor.get_dist(normalised[:1].clone(False)).stddev[0]
+        assert torch.allclose(stddev, demos.frames["action"].std(dim=0).clamp_min(1e-3), rtol=1e-4)
         # The collectors act with the clone.
         assert all(torch.equal(a, b) for a, b in zip(trainer.actor.parameters(), trainer.collection_actor.parameters()))
         summary = trainer.train()  # no second cloning

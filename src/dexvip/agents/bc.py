@@ -1,6 +1,6 @@
 """Behaviour cloning on demonstrations: DAPG's two phases (Rajeswaran et al., RSS 2018) and the BC baseline.
 
-DAPG first clones the demonstrations (a few epochs of supervised learning), then runs policy gradient with an
+DAPG first clones the demonstrations (a few epochs of supervised learning of the mean action), then runs policy gradient with an
 augmented term on the demonstration state–action pairs weighted ``w = λ0 · λ1^k · max A``: ``k`` the DAPG
 iteration, ``max A`` the largest advantage of the iteration's own samples, so the demonstrations weigh as much
 as the best action the policy found, and less at every iteration. Here the term is the mean negative
@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import AddStateIndependentNormalScale
 from torchrl.modules import ProbabilisticActor
 
 
@@ -38,29 +39,56 @@ def max_advantage(batch: TensorDictBase, standardized: bool) -> float:
     return float(advantage.max())
 
 
+def bc_mean_squared_error(actor: ProbabilisticActor, demos: TensorDictBase) -> torch.Tensor:
+    """Mean squared error of the policy's mean action against ``demos["action"]``."""
+    return (actor.get_dist(demos.clone(False)).mean - demos["action"]).pow(2).mean()
+
+
+def set_std_to(actor: ProbabilisticActor, std: torch.Tensor) -> bool:
+    """Set a learned state-independent standard deviation (``AddStateIndependentNormalScale``, exp mapping) to
+    ``std`` per action dimension; False (nothing changed) for a fixed one."""
+    for module in actor.modules():
+        parameter = getattr(module, "state_independent_scale", None)
+        if isinstance(module, AddStateIndependentNormalScale) and isinstance(parameter, torch.nn.Parameter):
+            with torch.no_grad():
+                parameter.copy_(std.clamp_min(MIN_STD).log().reshape(parameter.shape))
+            return True
+    return False
+
+
+# A dimension the demonstrations never vary would get a zero std, and its log-std -inf.
+MIN_STD = 1e-3
+
+
 def pretrain(
     actor: ProbabilisticActor,
     sample_epoch: Callable[[int], list[TensorDictBase]],
+    actions: torch.Tensor | None,
     epochs: int,
     batch_size: int,
     lr: float,
 ) -> list[float]:
-    """DAPG's behaviour-cloning phase: ``epochs`` passes over the demonstrations in shuffled minibatches of
-    ``batch_size`` (``sample_epoch(batch_size)`` returns one epoch's minibatches), one Adam step of rate ``lr`` on
-    each minibatch's negative log-likelihood, with an optimiser of its own (the RL phase's starts afresh, as in
-    DAPG). Returns the mean negative log-likelihood of every epoch."""
+    """DAPG's behaviour-cloning phase as published (hand_dapg's job script: mjrl's BC with the mean squared
+    error): ``epochs`` passes over the demonstrations in shuffled minibatches of ``batch_size``
+    (``sample_epoch(batch_size)`` returns one epoch's), one Adam step of rate ``lr`` on each minibatch's squared
+    error of the policy's mean, with an optimiser of its own (the RL phase's starts afresh); then, given the
+    demonstrated ``actions``, a learned standard deviation is set to theirs per dimension (mjrl's
+    ``set_variance_with_data``), so the RL phase explores as widely as the demonstrations vary (None: the std is
+    left as it is). Returns each epoch's mean squared error."""
     optimizer = torch.optim.Adam(actor.parameters(), lr=lr)
     history = []
     for _ in range(epochs):
         total, count = 0.0, 0
         for minibatch in sample_epoch(batch_size):
-            nll = bc_loss(actor, minibatch)
+            error = bc_mean_squared_error(actor, minibatch)
             optimizer.zero_grad()
-            nll.backward()
+            error.backward()
             optimizer.step()
-            total += nll.item()
+            total += error.item()
             count += 1
         history.append(total / max(count, 1))
+    if actions is not None:
+        set_std_to(actor, actions.std(dim=0))
     return history
 
 
