@@ -18,6 +18,7 @@ from hydra import compose, initialize_config_dir
 from dexvip import paths
 from dexvip.config import register_configs
 from dexvip.envs.factory import make_reward
+from dexvip.metrics import hand_affordance_distance
 from dexvip.rewards.landscape import BEHAVIOURS, episode_return, trajectories, violations
 from dexvip.sim.oracle import OracleParams
 from dexvip.sim.oracle import register_configs as register_oracle_configs
@@ -50,7 +51,11 @@ def main() -> None:
     found = 0
     for index, name in enumerate(names):
         runs = trajectories(env, params, index, args.yaw)
-        print(f"\n{name}: " + " ".join(f"{b}" for b in BEHAVIOURS))
+        last = runs["grasp"][-1]
+        print(f"\n{name}: oracle's grasp {'lifted' if last.lifted else 'not lifted'} at the end, hand-affordance "
+              f"distance {hand_affordance_distance(last.true_hand_aff_dist):.3f} m (Functionality's threshold: "
+              f"{cfg.eval.functionality_threshold} m)")
+        print(f"  {'returns':<10} " + " ".join(f"{b:>9}" for b in BEHAVIOURS))
         for method, mcfg in configs.items():
             reward = make_reward(mcfg, names)
             results = {b: episode_return(reward, runs[b]) for b in BEHAVIOURS}

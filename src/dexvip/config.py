@@ -164,6 +164,8 @@ class RewardConfig:
     reach_radius: float = 0.1
     aff_threshold: float = 0.0
     aff_distance_cap: Optional[float] = None
+    # R_aff is multiplied by this while the object is grasped (1: the paper's).
+    aff_grasped_scale: float = 1.0
     touch_fraction_threshold: float = 0.3
     pose_weights: dict[str, float] = field(default_factory=dict)
 

@@ -76,6 +76,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "table_while_grasped": bool(reward.table_while_grasped),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
+        "aff_grasped_scale": float(reward.aff_grasped_scale),
         "shaping": cfg.shaping.name,
         "experiment": experiment,
         "objects": [asset.name for asset in load_assets(cfg.objects)],
@@ -118,8 +119,9 @@ def log_run_header(run: dict) -> None:
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
              run["seed"], run["total_frames"])
-    log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m; shaping=%s",
-             weights, run["touch_gate"], run["aff_distance_cap_m"], run["shaping"])
+    grasped = f", x{run['aff_grasped_scale']:g} while grasped" if run["aff_grasped_scale"] != 1 else ""
+    log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m%s; shaping=%s",
+             weights, run["touch_gate"], run["aff_distance_cap_m"], grasped, run["shaping"])
     noise = run["noise"]
     if noise != "none" and run["noise_ramp_frames"]:
         noise += " (rising from 0 over frames {}-{})".format(*run["noise_ramp_frames"])

@@ -143,6 +143,7 @@ RUN_LIMITS: dict[str, Limit] = {
     "reward.reach_radius": at_least(0),
     "reward.aff_threshold": at_least(0),
     "reward.aff_distance_cap": optional(above(0)),
+    "reward.aff_grasped_scale": at_least(0),
     "reward.touch_fraction_threshold": within(0, 1),
     "method.bc_weight_initial": at_least(0),
     "method.bc_weight_decay": within(0, 1),

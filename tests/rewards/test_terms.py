@@ -134,6 +134,14 @@ def test_com_reward_rises_as_the_hand_nears_the_object():
     assert values[0] < values[1] < values[2] <= 0
 
 
+def test_affordance_reward_while_grasped_is_scaled_and_the_approach_is_not():
+    far = dict(hand_points=np.full((10, 3), 0.2), aff_points=np.zeros((20, 3)))
+    plain = AffordanceReward(threshold=0.0)
+    scaled = AffordanceReward(threshold=0.0, grasped_scale=20.0)
+    assert scaled(quantities(**far)) == plain(quantities(**far)) < 0
+    assert scaled(quantities(grasped=True, **far)) == pytest.approx(20 * plain(quantities(grasped=True, **far)))
+
+
 def test_reach_reward_is_flat_within_its_radius_and_minus_the_excess_beyond():
     com = np.array([0.0, 0.0, 0.05])
     at = lambda d: quantities(object_com=com, hand_points=np.tile(com + [0.0, d, 0.0], (10, 1)))  # noqa: E731

@@ -33,7 +33,8 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
     """
     terms = [
         (reward_cfg.succ, SuccessReward()),
-        (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap)),
+        (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap,
+                                          grasped_scale=reward_cfg.aff_grasped_scale)),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height)),

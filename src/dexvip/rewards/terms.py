@@ -61,15 +61,22 @@ class AffordanceReward:
     ``distance_cap`` (m, or None) bounds each nearest-point distance: an object knocked off the table would
     otherwise make the penalty grow without bound and swamp every other term (our addition to Supp. Eq. 2;
     it changes nothing while the object is within reach).
+
+    ``grasped_scale`` multiplies it while the object is grasped (ours; 1: the paper's). Summed over an episode,
+    R_aff is mostly the approach's: where on the object a held grasp sits moves the return by about 1% under
+    the CPU shaping's R_lift, so nothing pays for the affordance region; scaled while grasped, it does, without
+    weighing more on the approach.
     """
 
     threshold: float
     distance_cap: float | None = None
+    grasped_scale: float = 1.0
     name: str = "aff"
 
     def __call__(self, q: StepQuantities) -> float:
         distance = chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
-        return 0.0 if distance < self.threshold else -distance
+        value = 0.0 if distance < self.threshold else -distance
+        return value * self.grasped_scale if q.grasped else value
 
 
 @dataclasses.dataclass(frozen=True)
