@@ -13,6 +13,6 @@ method:
   bc_pretrain_epochs: 5
   bc_pretrain_batch_size: 32
   bc_pretrain_lr: 1.0e-3
-  bc_std_from_demos: true
+  bc_std_from_demos: false
   demos: null
   demos_per_object: 25
