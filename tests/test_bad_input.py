@@ -255,7 +255,7 @@ TRAIN_OVERRIDES = {
     "noise=heavy noise.tracking_std=-0.01": "noise.tracking_std=-0.01: must be >= 0",
     "noise=heavy noise.ramp_frames=[100,10]": "noise.ramp_frames=[100, 10]",
     "noise=heavy noise.ramp_success=[0.3,0.1]": "noise.ramp_success=[0.3, 0.1]: must be null or [low, high]",
-    "noise=heavy noise_schedule=success noise.ramp_frames=[0,100]": "choose one, e.g. noise_schedule=full",
+    "noise=heavy noise_schedule=success_every_object_deadline noise.ramp_frames=[0,100]": "choose one, e.g. noise_schedule=full",
     "reward.lift=inf": "reward.lift=inf: must be a finite number",
     "+reward.pose_weights.thumb=1": "reward.pose_weights: unknown joint levels ['thumb']",
     "seed=-1": "seed=-1",

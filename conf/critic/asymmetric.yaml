@@ -2,8 +2,8 @@
 # Ours, not the paper's, the same for every method: an asymmetric actor-critic with a bounded update.
 # - agent.model.critic_inputs=true_state_shared_encoder: the value runs the actor's encoder (the same
 #   parameters) over the noise-free values of the noised observations; the actor, and so the evaluated
-#   policy, still sees the noise. Without noise (or before noise_schedule=success starts it) it is the
-#   paper's critic, bit for bit. Under noise=heavy the paper's critic, fitting returns to noisy inputs, left
+#   policy, still sees the noise. Without noise (or before the quickstart's noise schedule starts it) it is
+#   the paper's critic, bit for bit. Under noise=heavy the paper's critic, fitting returns to noisy inputs, left
 #   the quickstart's training success at 0.49-0.83x the noise-free run's per window (seeds 0-3).
 # - agent.ppo.max_kl=0.1: an update ends at the first minibatch (after the first) whose approximate KL from
 #   the collecting policy exceeds 0.1. Without it, the true-state critic's seed 0 collapsed once the noise

@@ -9,5 +9,5 @@ noise:
   ramp_success: null
   ramp_success_episodes: 200
   ramp_success_every_object: false
-  # The success gate's deadline (noise_schedule=success*): no gate here, so null.
+  # The success gate's deadline (noise_schedule=success_every_object_deadline): no gate here, so null.
   ramp_success_deadline: null

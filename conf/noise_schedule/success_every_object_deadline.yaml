@@ -1,5 +1,5 @@
 # @package _global_
-# Ours, not the paper's: noise_schedule=success_every_object with a deadline. The noise waits until the policy
+# Ours, not the paper's: a success gate with a deadline. The noise waits until the policy
 # grasps every object (the lowest of the objects' training success rates, each an exponential mean over
 # ramp_success_episodes of that object's episodes in this collector process, from 0.1 to 0.3), and rises over
 # frames 1.0M-1.2M at the latest, whatever the success; until then the run is the noise-free run, bit for bit.

@@ -163,8 +163,9 @@ def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
     ("agent.ppo.lr_schedule=adaptive", "learning rate 0.0001, lr_schedule=adaptive (divided by 1.5 after an update of "
                                        "mean KL above 0.032, multiplied below 0.008, floor 1e-06)\n"),
     ("object_sampling=uniform", "light_bulb_standin, object_sampling=uniform; action_mode"),
-    ("noise=heavy noise_schedule=success", "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
-    ("noise=heavy noise_schedule=success_every_object",
+    ("noise=heavy noise.ramp_success_every_object=false noise.ramp_success_deadline=null",
+     "noise=heavy (rising from 0 as training success goes from 0.1 to 0.3)\n"),
+    ("noise=heavy noise.ramp_success_deadline=null",
      "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3)\n"),
     ("noise=heavy", "noise=heavy (rising from 0 as every object's training success goes from 0.1 to 0.3, and over "
                     "frames 1000000-1200000 at the latest)\n"),

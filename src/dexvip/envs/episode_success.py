@@ -2,7 +2,8 @@
 
 An episode succeeds as training success counts it (``dexvip.episodes``): ``grasped`` at each of its last
 ``window`` steps. The transforms that follow training success step by step (the noise ramp of
-``noise_schedule=success``, the object sampling of ``object_sampling=balanced``) each keep one of these.
+``noise_schedule=success_every_object_deadline``, the object sampling of ``object_sampling=balanced``) each
+keep one of these.
 """
 
 from __future__ import annotations

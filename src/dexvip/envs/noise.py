@@ -400,12 +400,12 @@ def _training_schedule(
     ramp_success = getattr(noise_cfg, "ramp_success", None)
     if frames_per_step is not None and not ramp_success and getattr(noise_cfg, "ramp_success_deadline", None):
         raise NoiseConfigError("noise.ramp_success_deadline is set without noise.ramp_success: it is the success "
-                               "gate's deadline (noise_schedule=success or success_every_object)")
+                               "gate's deadline (noise_schedule=success_every_object_deadline)")
     if frames_per_step is None or not (ramp_frames or ramp_success):
         return None
     if ramp_frames and ramp_success:
-        raise NoiseConfigError("noise.ramp_frames and noise.ramp_success are both set (noise_schedule=success sets "
-                               "the second): choose one, e.g. noise_schedule=full noise.ramp_frames=[start,end]")
+        raise NoiseConfigError("noise.ramp_frames and noise.ramp_success are both set (noise_schedule="
+                               "success_every_object_deadline sets the second): choose one, e.g. noise_schedule=full noise.ramp_frames=[start,end]")
     if ramp_frames:
         if len(ramp_frames) != 2:
             raise NoiseConfigError(f"noise.ramp_frames must be [start, end] training frames, got {list(ramp_frames)}")
