@@ -1,6 +1,6 @@
 """Success and lift on one object at each kept checkpoint of some runs: which checkpoints of a run grasp it.
 
-    python bench/object_checkpoints.py --object cup_standin --out results/noise_heavy/cup_checkpoints \
+    python bench/object_checkpoints.py --object cup_standin --out outputs/cup_checkpoints \
         "heavy_s0_adaptive=outputs/sweeps/noise_seeds_asym_lr_adaptive/noise_heavy-seed0" ... [--noise none]
 
 For every ``<run>/checkpoints/frames_*.pt`` (from ``--from`` frames on) it runs ``python -m dexvip.evaluate`` on

@@ -1,8 +1,9 @@
 # Sourced by the resumable sweeps (bench/cpu_compare.sh, bench/noise_seeds.sh): one Hydra multirun job at a
 # time, each evaluated run archived at once (the run without its checkpoints and logger copies: what the
-# reports read), to be committed; a new machine's sweep starts by restoring the archive, and an archived run is
-# skipped (its summary marks it done), so a sweep spread over machines that keep nothing still completes.
-# The sourcing script sets sweep_dir (where Hydra writes the runs) and archive (the folder under results/).
+# reports and bench/learning_table.py read); a sweep starts by restoring the archive, and an archived run is
+# skipped (its summary marks it done), so a sweep whose run folders were lost still completes where the archive
+# was kept. Archives are not committed: results/ keeps a finding's compact tables (bench/learning_table.py).
+# The sourcing script sets sweep_dir (where Hydra writes the runs) and archive (a folder under outputs/archive/).
 failed=0
 
 restore_archive() {

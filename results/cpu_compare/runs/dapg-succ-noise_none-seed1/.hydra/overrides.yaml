@@ -1,3 +1,0 @@
-- experiment=cpu_compare
-- seed=1
-- method=dapg

@@ -1,3 +1,0 @@
-- experiment=cpu_compare
-- seed=2
-- method=dapg

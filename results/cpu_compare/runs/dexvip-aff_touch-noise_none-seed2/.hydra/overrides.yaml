@@ -1,4 +1,0 @@
-- experiment=cpu_compare
-- seed=2
-- method=dexvip
-- reward=aff_touch

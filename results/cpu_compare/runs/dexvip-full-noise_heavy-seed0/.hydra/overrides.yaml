@@ -1,4 +1,0 @@
-- experiment=cpu_compare
-- seed=0
-- method=dexvip
-- noise=heavy

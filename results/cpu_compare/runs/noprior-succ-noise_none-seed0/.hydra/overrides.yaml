@@ -1,3 +1,0 @@
-- experiment=cpu_compare
-- seed=0
-- method=noprior

@@ -1,7 +1,0 @@
-- reward=full
-- noise=none
-- seed=1
-- resume=auto
-- eval.after_training_episodes_per_object=20
-- agent.ppo.lr_schedule=adaptive
-- checkpoints_kept=9

@@ -1,9 +1,0 @@
-- reward=full
-- noise=heavy
-- seed=1
-- noise_schedule=success_every_object
-- agent.ppo.lr_schedule=adaptive
-- checkpoints_kept=9
-- resume=auto
-- collector.total_frames=1560000
-- eval.after_training=false

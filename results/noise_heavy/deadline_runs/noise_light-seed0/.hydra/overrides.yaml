@@ -1,9 +1,0 @@
-- reward=full
-- noise=light
-- seed=0
-- noise_schedule=success_every_object
-- noise.ramp_success_deadline=[1000000,1200000]
-- agent.ppo.lr_schedule=adaptive
-- checkpoints_kept=9
-- resume=auto
-- eval.after_training_episodes_per_object=20

@@ -1,8 +1,0 @@
-- reward=full
-- noise=heavy
-- seed=1
-- resume=auto
-- eval.after_training_episodes_per_object=20
-- noise_schedule=success_every_object
-- agent.ppo.lr_schedule=adaptive
-- checkpoints_kept=9

@@ -1,6 +1,0 @@
-- reward=full
-- noise=heavy
-- seed=0
-- checkpoints_kept=9
-- resume=auto
-- eval.after_training_episodes_per_object=20

@@ -1,8 +1,0 @@
-- reward=full
-- noise=none
-- seed=0
-- checkpoint_interval=40000
-- checkpoints_kept=45
-- agent.ppo.critic_loss=smooth_l1
-- resume=true
-- eval.after_training_episodes_per_object=20

@@ -1,5 +1,0 @@
-- reward=full
-- noise=heavy
-- seed=0
-- resume=auto
-- eval.after_training_episodes_per_object=20

@@ -1,9 +1,0 @@
-- collector.workers=1
-- collector.worlds_per_worker=20
-- collector.update_threads=1
-- eval.after_training=false
-- resume=auto
-- seed=0
-- collector.total_frames=1800000
-- noise=heavy
-- noise.ramp_success=[0.1,0.3]

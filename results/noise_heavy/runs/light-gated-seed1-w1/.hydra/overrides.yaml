@@ -1,9 +1,0 @@
-- collector.workers=1
-- collector.worlds_per_worker=20
-- collector.update_threads=1
-- eval.after_training=false
-- resume=auto
-- seed=1
-- collector.total_frames=1800000
-- noise=light
-- noise.ramp_success=[0.1,0.3]

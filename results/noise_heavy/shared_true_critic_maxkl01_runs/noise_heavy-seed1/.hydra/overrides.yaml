@@ -1,7 +1,0 @@
-- reward=full
-- noise=heavy
-- seed=1
-- resume=auto
-- eval.after_training_episodes_per_object=20
-- agent.model.critic_inputs=true_state_shared_encoder
-- agent.ppo.max_kl=0.1

@@ -1,5 +1,0 @@
-- reward=full
-- noise=none
-- seed=3
-- resume=auto
-- eval.after_training_episodes_per_object=20

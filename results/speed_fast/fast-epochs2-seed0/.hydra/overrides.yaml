@@ -1,4 +1,0 @@
-- speed=fast
-- seed=0
-- resume=auto
-- eval.after_training_episodes_per_object=20
