@@ -34,7 +34,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from dexvip.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
+from dexvip.training.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
 
 # After this long without the run finishing or a kill, the benchmark gives up (s).
 TIMEOUT = 300.0

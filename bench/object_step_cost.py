@@ -26,9 +26,10 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 from dexvip import paths
+from dexvip.evaluation.oracle_lift import register_configs
 from dexvip.sim.objects import load_object, object_set
 from dexvip.sim.objects.asset import convex_piece
-from dexvip.sim.oracle import OracleParams, OraclePolicy, register_configs
+from dexvip.sim.oracle import OracleParams, OraclePolicy
 from dexvip.sim.world import make_world
 
 

@@ -18,10 +18,10 @@ from hydra import compose, initialize_config_dir
 from dexvip import paths
 from dexvip.config import register_configs
 from dexvip.envs.factory import make_reward
-from dexvip.metrics import hand_affordance_distance
+from dexvip.evaluation.metrics import hand_affordance_distance
+from dexvip.evaluation.oracle_lift import register_configs as register_oracle_configs
 from dexvip.rewards.landscape import BEHAVIOURS, episode_return, trajectories, violations
 from dexvip.sim.oracle import OracleParams
-from dexvip.sim.oracle import register_configs as register_oracle_configs
 from dexvip.sim.world import load_assets, make_world
 
 METHODS = ("dexvip", "graff", "aff_touch", "touch", "com", "noprior", "dapg")

@@ -17,8 +17,8 @@ import copy
 import sys
 from pathlib import Path
 
-from dexvip.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from dexvip.envs.normalization import normaliser_prefix
+from dexvip.training.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 
 STATISTIC_SEPARATOR = ".-|-."
 

@@ -96,8 +96,8 @@ def measure_train(policy: Path | None, batches: int, checkpoint_every: int, over
 
     import torch
 
-    from dexvip import logs
-    from dexvip.train import Trainer
+    from dexvip.training import records
+    from dexvip.training.loop import Trainer
 
     with tempfile.TemporaryDirectory() as run_dir:
         probe = compose(overrides)
@@ -112,7 +112,7 @@ def measure_train(policy: Path | None, batches: int, checkpoint_every: int, over
             trainer.env.transform.load_state_dict(copy.deepcopy(env_state))
             trainer._resume_env_state = copy.deepcopy(env_state)  # noqa: SLF001 - what the collector processes start from
         ends, collect_fps, grasped = [], [], []
-        write = logs.MetricsLog.write
+        write = records.MetricsLog.write
 
         def timed_write(self, record):
             write(self, record)
@@ -120,7 +120,7 @@ def measure_train(policy: Path | None, batches: int, checkpoint_every: int, over
             collect_fps.append(record["collect_fps"])
             grasped.append(record["grasp_step_rate"])
 
-        logs.MetricsLog.write = timed_write
+        records.MetricsLog.write = timed_write
         try:
             trainer.train()
         finally:

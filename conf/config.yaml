@@ -55,6 +55,6 @@ hydra:
   callbacks:
     # Through a submitit launcher (hydra/launcher=slurm, submitit_local, ...), every job gets resume=auto unless
     # the command line sets resume: a job requeued after a preemption or near its time limit continues its
-    # checkpoint (src/dexvip/cluster.py).
+    # checkpoint (src/dexvip/training/cluster.py).
     resume_auto_under_submitit:
-      _target_: dexvip.cluster.ResumeAutoUnderSubmitit
+      _target_: dexvip.training.cluster.ResumeAutoUnderSubmitit

@@ -1,6 +1,6 @@
 # python -m dexvip.evaluate checkpoint=<run>/checkpoints/last.pt [episodes_per_object=N] [noise=none] ...
 # The run's own config (env, objects, model, noise, protocol) comes from the checkpoint; this file holds only
-# the evaluation's settings. Metric definitions: dexvip.metrics.
+# the evaluation's settings. Metric definitions: dexvip.evaluation.metrics.
 defaults:
   - evaluate_schema
   # null: the noise the run was trained with; noise=none|light|heavy evaluates under another.

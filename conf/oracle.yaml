@@ -1,4 +1,4 @@
-# The scripted oracle grasp over an object set: python -m dexvip.sim.oracle [objects=quick] [yaws=4] [oracle.lift_height=0.2]
+# The scripted oracle grasp over an object set: python -m dexvip.evaluation.oracle_lift [objects=quick] [yaws=4] [oracle.lift_height=0.2]
 # Prints each object's lift rate over `yaws` evenly spaced yaws in [0, 180) degrees, then one summary line.
 defaults:
   - oracle_schema

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -18,7 +20,13 @@ SHARED_DATA = paths.repo_root().parent / "shared" / "data"
 
 
 def compose_config(*overrides: str):
-    """The training config with ``overrides``, as ``python -m dexvip.train`` would compose it."""
+    """The training config with ``overrides``, as ``python -m dexvip.train`` would compose it: a copy of the
+    session's one composition of these overrides (a composition takes a second; a test may change its copy)."""
+    return copy.deepcopy(_composed(overrides))
+
+
+@functools.cache
+def _composed(overrides: tuple[str, ...]):
     register_configs()
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
         return compose("config", overrides=list(overrides))

@@ -91,7 +91,7 @@ class Workspace:
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory) -> Path:
     """A smoke run's checkpoint, saved before any frame was collected: what evaluation and resume read."""
-    from dexvip.train import Trainer
+    from dexvip.training.loop import Trainer
 
     trainer = Trainer(compose_config(*SMOKE), tmp_path_factory.mktemp("run"))
     trainer.save()
@@ -104,7 +104,7 @@ def checkpoint(tmp_path_factory) -> Path:
 
 def train(ws: Workspace, *overrides: str, run_dir: Path | None = None) -> Callable[[], Any]:
     """``Trainer`` on the smoke config with ``overrides``: what ``python -m dexvip.train`` runs first."""
-    from dexvip.train import Trainer
+    from dexvip.training.loop import Trainer
 
     return lambda: Trainer(compose_config(*SMOKE, *overrides), run_dir or ws.tmp / "run")
 
@@ -133,8 +133,8 @@ def priors(*argv: str) -> Callable[[], Any]:
 
 
 def demos(*argv: str) -> Callable[[], Any]:
-    """``python -m dexvip.demos record argv``'s ``main``."""
-    from dexvip.demos import main
+    """``python -m dexvip.training.demos record argv``'s ``main``."""
+    from dexvip.training.demos import main
 
     return lambda: main(["record", *argv])
 
@@ -147,11 +147,11 @@ def oracle_evaluation(*argv: str) -> Callable[[], Any]:
 
 
 def scripted_oracle(*overrides: str) -> Callable[[], Any]:
-    """The body of ``python -m dexvip.sim.oracle`` on ``conf/oracle.yaml`` with ``overrides``."""
+    """The body of ``python -m dexvip.evaluation.oracle_lift`` on ``conf/oracle.yaml`` with ``overrides``."""
     from hydra import compose, initialize_config_dir
 
     from dexvip.cli import one_line_errors, register_schemas
-    from dexvip.sim.oracle import SCHEMAS, run
+    from dexvip.evaluation.oracle_lift import SCHEMAS, run
 
     def call():
         register_schemas(SCHEMAS)
@@ -177,7 +177,7 @@ def report_runs(folder: Path) -> Callable[[], Any]:
 
 
 def demo_file(ws: Workspace, **changes: Any) -> Path:
-    """A one-demonstration file of the documented format (``dexvip.demos``), with ``changes`` to its arrays."""
+    """A one-demonstration file of the documented format (``dexvip.training.demos``), with ``changes`` to its arrays."""
     steps = 4
     arrays = {"version": np.array(1), "objects": np.array(["mug_standin"]), "yaws": np.zeros(1), "lifted": np.ones(1, bool),
               "action_mode": np.array("absolute")}
@@ -191,8 +191,8 @@ def demo_file(ws: Workspace, **changes: Any) -> Path:
 
 def load_demo_file(path: Path) -> Callable[[], Any]:
     """What ``method=dapg method.demos=<path>`` loads for the smoke run's object."""
-    from dexvip.demos import load_demos
     from dexvip.sim.world import load_assets
+    from dexvip.training.demos import load_demos
 
     return lambda: load_demos(path, load_assets(compose_config(*SMOKE).objects), "absolute")
 
@@ -381,11 +381,11 @@ CASES.update({
         oracle_evaluation("experiment=smoke", "env.episode_steps=0", "--out", str(ws.tmp)), "env.episode_steps=0"),
     "evaluation.oracle --episodes-per-object 0": lambda ws: (
         oracle_evaluation("--episodes-per-object", "0"), "--episodes-per-object: must be >= 1, got 0"),
-    "sim.oracle env.episode_steps=0": lambda ws: (scripted_oracle("env.episode_steps=0"), "env.episode_steps=0"),
-    "sim.oracle env.physics_timestep=0": lambda ws: (scripted_oracle("env.physics_timestep=0"), "env.physics_timestep=0"),
-    "sim.oracle a control step that is not whole physics steps": lambda ws: (
+    "oracle_lift env.episode_steps=0": lambda ws: (scripted_oracle("env.episode_steps=0"), "env.episode_steps=0"),
+    "oracle_lift env.physics_timestep=0": lambda ws: (scripted_oracle("env.physics_timestep=0"), "env.physics_timestep=0"),
+    "oracle_lift a control step that is not whole physics steps": lambda ws: (
         scripted_oracle("env.control_timestep=0.003"), "env.control_timestep=0.003"),
-    "sim.oracle yaws=0": lambda ws: (scripted_oracle("yaws=0"), "yaws=0: must be >= 1"),
+    "oracle_lift yaws=0": lambda ws: (scripted_oracle("yaws=0"), "yaws=0: must be >= 1"),
     # The priors: keypoint files, images, videos, FrankMocap pickles, records and poses files.
     "priors measure-hand on keypoints of the wrong shape": lambda ws: (
         priors("measure-hand", str(ws.npy("hand.npy", (3, 20, 3))), "--out",
@@ -439,8 +439,8 @@ CASES.update({
     "command: python -m dexvip.evaluate with a run folder that cannot be created": lambda ws: (
         command("dexvip.evaluate", f"checkpoint={ws.checkpoint}", f"hydra.run.dir={UNCREATABLE}"),
         f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
-    "command: python -m dexvip.sim.oracle with a run folder that cannot be created": lambda ws: (
-        command("dexvip.sim.oracle", "objects=smoke", f"hydra.run.dir={UNCREATABLE}"),
+    "command: python -m dexvip.evaluation.oracle_lift with a run folder that cannot be created": lambda ws: (
+        command("dexvip.evaluation.oracle_lift", "objects=smoke", f"hydra.run.dir={UNCREATABLE}"),
         f"hydra.run.dir={UNCREATABLE}: cannot create the folder"),
     "command: python -m dexvip.affordance with an output folder that cannot be created": lambda ws: (
         command("dexvip.affordance", "evaluate", f"out_dir={UNCREATABLE}"),

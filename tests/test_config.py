@@ -84,11 +84,33 @@ def test_the_quickstart_critic_reads_the_true_state_with_a_bounded_update_and_th
 
 
 def test_seed_ranges_expand_into_a_multirun():
-    assert expand_ranges(["seed=0..3", "noise=heavy"]) == ["--multirun", "seed=0,1,2,3", "noise=heavy"]
-    assert expand_ranges(["-m", "seed=2..3"]) == ["-m", "seed=2,3"]
+    assert expand_ranges(["seed=0..3", "noise=heavy"]) == ["--multirun", "seed=range(0,4)", "noise=heavy"]
+    assert expand_ranges(["-m", "seed=2..3"]) == ["-m", "seed=range(2,4)"]
     assert expand_ranges(["seed=1"]) == ["seed=1"]
     with pytest.raises(SystemExit):
         expand_ranges(["seed=3..1"])
+
+
+def sweep_jobs(argv: list[str]) -> list[list[str]]:
+    """The job overrides Hydra's basic sweeper makes of a multirun command line (after ``expand_ranges``)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    overrides = OverridesParser.create().parse_overrides([a for a in argv if a not in ("-m", "--multirun")])
+    (batch,) = BasicSweeper.split_arguments(overrides, max_batch_size=None)
+    return batch
+
+
+@pytest.mark.parametrize(("sugar", "hydra_sweep", "seeds"), [("seed=0..1", "seed=range(0,2)", [0, 1]),
+                                                             ("seed=-1..2", "seed=range(-1,3)", [-1, 0, 1, 2])])
+def test_a_seed_range_sweeps_the_jobs_of_hydras_range_sweep(sugar, hydra_sweep, seeds):
+    hydra_argv = ["-m", hydra_sweep, "noise=heavy"]
+    assert expand_ranges(hydra_argv) == hydra_argv  # Hydra's own syntax is left to Hydra
+    sugar_argv = expand_ranges([sugar, "noise=heavy"])
+    assert sugar_argv[0] == "--multirun"
+    jobs = [[f"seed={s}", "noise=heavy"] for s in seeds]
+    assert sweep_jobs(sugar_argv) == sweep_jobs(hydra_argv) == jobs
+    assert sweep_jobs(["-m", "seed=" + ",".join(map(str, seeds)), "noise=heavy"]) == jobs
 
 
 def test_a_wrong_type_fails_at_composition():
@@ -120,3 +142,22 @@ def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation(
     assert compare.collector.total_frames == 1_200_000 and compare.resume == "auto"
     assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)
     assert compare.eval.after_training_episodes_per_object >= 20
+
+
+def _leaves(node, prefix=""):
+    if isinstance(node, dict):
+        return {key: value for name, child in node.items() for key, value in _leaves(child, f"{prefix}{name}.").items()}
+    return {prefix.rstrip("."): node}
+
+
+def test_paper_cpu_is_the_paper_with_only_the_scale_changed():
+    from omegaconf import OmegaConf
+
+    paper = _leaves(OmegaConf.to_container(compose_config("experiment=paper"), resolve=True))
+    paper_cpu = _leaves(OmegaConf.to_container(compose_config("experiment=paper_cpu"), resolve=True))
+    changed = {key for key in paper.keys() | paper_cpu.keys() if paper.get(key) != paper_cpu.get(key)}
+    scale = {"collector.total_frames", "collector.frames_per_batch", "collector.workers",
+             "collector.worlds_per_worker", "checkpoint_interval"}
+    assert changed - scale and all(key.startswith("objects.") for key in changed - scale), sorted(changed)
+    assert paper_cpu["objects.set"] == "quick" and paper_cpu["collector.total_frames"] == 1_800_000
+    assert paper_cpu["obs.name"] == paper["obs.name"] and paper_cpu["shaping.name"] == paper["shaping.name"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dexvip.seeds import EVALUATION_SEED_OFFSET, derived_seed
+from dexvip.training.seeds import EVALUATION_SEED_OFFSET, derived_seed
 
 
 def test_derived_seeds_are_those_existing_runs_and_evaluations_were_seeded_with():

@@ -1,8 +1,8 @@
 # One run across machines (pip install -e ".[cluster]"): the cpu collector's settings, with its workers as Ray
-# actors wherever the Ray cluster has room (dexvip.ray_collection). Each actor steps an env of
+# actors wherever the Ray cluster has room (dexvip.training.ray_collection). Each actor steps an env of
 # worlds_per_worker worlds with a copy of the policy on the CPU; the learner is the process where the run
 # starts, and pushes the weights to the actors after each update. Every machine needs the same checkout of
-# dexvip at the same path, installed in the same environment (README, "One run across machines").
+# dexvip at the same path, installed in the same environment (docs/cluster.md, "One run across machines (Ray)").
 defaults:
   - cpu
   - _self_

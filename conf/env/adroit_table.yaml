@@ -34,8 +34,17 @@ physics:
   object_condim: 4
   # MuJoCo's contact solver (the paper is silent): DAPG's Adroit model's, pyramidal cones and 20 noslip
   # iterations. env.physics.cone=elliptic env.physics.impratio=10 env.physics.noslip_iterations=0 holds
-  # the oracle's grasps better and steps faster, but the quickstart did not learn under it (README, "The
-  # contact solver").
+  # the oracle's grasps better and steps faster, but the quickstart did not learn under it (results/contact_solver.md).
   cone: pyramidal
   impratio: 1.0
   noslip_iterations: 20
+# The simulator: composer (MuJoCo, the worlds stepped one after another on the CPU) or mjwarp (the same world
+# on MuJoCo Warp, all worlds batched on one device; pip install -e ".[gpu]", obs=state and
+# env.physics.noslip_iterations=0: MJWarp has no noslip solver; docs/gpu.md).
+backend: composer
+mjwarp:
+  device: cpu
+  # MJWarp's memory per world, fixed at start: contacts and constraint rows (a pyramidal contact of condim 4
+  # takes 6 rows). A world past either ends its episode as diverged, as MuJoCo's full buffers do under composer.
+  contacts_per_world: 256
+  constraints_per_world: 1536

@@ -1,5 +1,5 @@
 # @package _global_
-# The README's main job: CPU, a few objects, state observations, about 25 minutes on 2 cores,
+# The README's main job: CPU, a few objects, state observations, about 28 minutes on 2 cores,
 # then a short evaluation and a summary.
 #
 # What makes it learn on a CPU budget (none of it simplifies the task: the open hand starts 19 cm above

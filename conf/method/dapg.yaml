@@ -5,7 +5,7 @@
 # Departures from the published form (written down here, as the comparison's protocol lists them):
 # - PPO's clipped objective instead of natural policy gradient (every method of the comparison trains with it);
 # - after cloning, the policy's std is the one every method starts with, not the demonstrated actions' (below);
-# - the demonstrations are the scripted oracle's (dexvip.demos), not VR teleoperation;
+# - the demonstrations are the scripted oracle's (dexvip.training.demos), not VR teleoperation;
 # - the policy reads normalised observations, as every method's does, and the normaliser's statistics start from
 #   the demonstrations' (so the cloned policy reads its inputs on the scale it was cloned on);
 # - the augmented term is the mean negative log-likelihood of a demonstration minibatch as large as PPO's, and
@@ -35,7 +35,7 @@ method:
   # quickstart (seed 0), entropy -29.7 after cloning, approximate KL below 5e-5 per update and no success over
   # the first 212k frames: the policy never moved. So the std stays the one every method starts with.
   bc_std_from_demos: false
-  # A demonstration file (format: dexvip.demos), or null: record the scripted oracle's on first use, in this
+  # A demonstration file (format: dexvip.training.demos), or null: record the scripted oracle's on first use, in this
   # run's world and action mode, demos_per_object per object (those that lift the object are kept), cached
   # under ~/.cache/dexvip/demos/ (DEXVIP_CACHE). Objects without a lifting demonstration borrow the most
   # similar object's.

@@ -19,7 +19,8 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 from dexvip import paths
-from dexvip.sim.oracle import OracleParams, OraclePolicy, register_configs
+from dexvip.evaluation.oracle_lift import register_configs
+from dexvip.sim.oracle import OracleParams, OraclePolicy
 from dexvip.sim.world import load_assets, make_world
 
 

@@ -14,9 +14,11 @@ _RANGE = re.compile(r"^(?P<key>[\w.]*seed)=(?P<low>-?\d+)\.\.(?P<high>-?\d+)$")
 
 
 def expand_ranges(argv: list[str]) -> list[str]:
-    """Rewrite ``seed=a..b`` (inclusive) into Hydra's ``seed=a,a+1,...,b`` and switch on multirun.
+    """Rewrite ``seed=a..b`` (both ends included) into Hydra's sweep ``seed=range(a,b+1)`` and switch on multirun:
+    ``seed=0..3`` is sugar for ``-m seed='range(0,4)'``, the same four jobs (seeds 0, 1, 2, 3) under the same
+    job overrides.
 
-    ``-m seed=0,1,2,3`` and ``seed='range(0,4)'`` are Hydra's own and pass through unchanged.
+    Hydra's own sweeps (``-m seed=0,1,2,3``, ``-m seed='range(0,4)'``) pass through unchanged.
     """
     out, expanded = [], False
     for arg in argv:
@@ -25,7 +27,7 @@ def expand_ranges(argv: list[str]) -> list[str]:
             low, high = int(match["low"]), int(match["high"])
             if high < low:
                 raise SystemExit(f"error: {arg}: the range's end is below its start")
-            out.append(f"{match['key']}=" + ",".join(str(s) for s in range(low, high + 1)))
+            out.append(f"{match['key']}=range({low},{high + 1})")
             expanded = True
         else:
             out.append(arg)

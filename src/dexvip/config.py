@@ -70,6 +70,24 @@ class ActionMode(enum.Enum):
     relative = "relative"
 
 
+class EnvBackend(enum.Enum):
+    """The simulator of the grasping world (``dexvip.envs.factory.make_base_env``)."""
+
+    # dm_control composer on MuJoCo, worlds stepped one after another on the CPU (``dexvip.envs.grasp_env``).
+    composer = "composer"
+    # The same composer world on MuJoCo Warp, all worlds batched on one device (``dexvip.envs.mjwarp_env``).
+    mjwarp = "mjwarp"
+
+
+@dataclasses.dataclass
+class MJWarpConfig:
+    """``env.backend=mjwarp``: Warp's device (``cpu`` or ``cuda``, ``cuda:<i>``) and MJWarp's memory per world."""
+
+    device: str = "cpu"
+    contacts_per_world: int = MISSING
+    constraints_per_world: int = MISSING
+
+
 @dataclasses.dataclass
 class EnvConfig:
     """The grasping world: timing (s), episode length (control steps), placement, camera (forearm frame, m)."""
@@ -90,6 +108,8 @@ class EnvConfig:
     action_mode: ActionMode = ActionMode.absolute
     relative_action_step: float = 0.0
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    backend: EnvBackend = EnvBackend.composer
+    mjwarp: MJWarpConfig = field(default_factory=MJWarpConfig)
 
 
 @dataclasses.dataclass
@@ -234,7 +254,7 @@ class MethodConfig:
     bc_pretrain_lr: float = 1.0e-3
     # After cloning, a learned action std is set to the demonstrated actions' (DAPG's published code).
     bc_std_from_demos: bool = True
-    # Demonstration file; None records the oracle's on first use (cached; dexvip.demos).
+    # Demonstration file; None records the oracle's on first use (cached; dexvip.training.demos).
     demos: Optional[str] = None
     demos_per_object: int = 25
 
@@ -311,11 +331,11 @@ class AgentConfig:
 
 
 class CollectorBackend(enum.Enum):
-    """Where the collector workers run (``dexvip.train.make_collector``)."""
+    """Where the collector workers run (``dexvip.training.collectors.make_collector``)."""
 
     # Processes of this machine (TorchRL's MultiSyncCollector; 1 worker: the training process itself).
     processes = "processes"
-    # Ray actors on the machines of a Ray cluster (TorchRL's RayCollector; ``dexvip.ray_collection``).
+    # Ray actors on the machines of a Ray cluster (TorchRL's RayCollector; ``dexvip.training.ray_collection``).
     ray = "ray"
 
 
@@ -323,7 +343,7 @@ class CollectorBackend(enum.Enum):
 class CollectorConfig:
     """Frames are environment steps summed over all worlds. Each of ``workers`` collector processes (1: the
     training process itself) or Ray actors (``backend=ray``) steps ``worlds_per_worker`` worlds in turn, one
-    TorchRL step for all of them, and runs a copy of the policy on the CPU (``dexvip.train.make_collector``)."""
+    TorchRL step for all of them, and runs a copy of the policy on the CPU (``dexvip.training.collectors.make_collector``)."""
 
     total_frames: int = MISSING
     frames_per_batch: int = MISSING

@@ -442,8 +442,8 @@ def device_is_available(cfg) -> str | None:
 
 def ray_is_installed(cfg) -> str | None:
     """``collector=ray`` runs its workers on Ray, an optional dependency."""
-    from dexvip.ray_collection import ray_installed
     from dexvip.sim.world import choice_name
+    from dexvip.training.ray_collection import ray_installed
 
     if choice_name(cfg.collector.backend) == "ray" and not ray_installed():
         return 'collector.backend=ray: Ray is not installed here (pip install -e ".[cluster]")'
@@ -465,7 +465,7 @@ def check_training_config(cfg) -> None:
 
 
 def check_oracle_config(cfg) -> None:
-    """``python -m dexvip.sim.oracle``'s world (``env``, ``obs``, ``objects``) and its yaw count."""
+    """``python -m dexvip.evaluation.oracle_lift``'s world (``env``, ``obs``, ``objects``) and its yaw count."""
     limits = {**group_limits("env"), **group_limits("obs"), "yaws": at_least(1), "oracle.trials": at_least(0)}
     check(cfg, limits, (control_step_is_whole_physics_steps, action_step_fits_the_action_mode, objects_selected))
 

@@ -85,6 +85,7 @@ def test_the_dataset_is_deterministic_by_seed_and_round_trips(tmp_path):
 
 
 @requires_render
+@pytest.mark.slow
 def test_training_lowers_the_loss_and_scores_by_object():
     arrays = tiny_dataset(0, 4)
     indices = training_indices(arrays, held_out_yaw_every=4)
@@ -117,6 +118,7 @@ def test_iou_is_pooled_over_an_objects_samples():
     (["score", "train.checkpoint=/nonexistent/m.pt"], "affordance model not found: /nonexistent/m.pt"),
     (["fit"], "usage: python -m dexvip.affordance generate|train|evaluate|score"),
 ])
+@pytest.mark.slow
 def test_bad_input_is_one_line(args, message, tmp_path):
     (tmp_path / "torn.npz").write_bytes(b"PK\x03\x04 not a whole zip file")
     done = subprocess.run([sys.executable, "-m", "dexvip.affordance", *args], capture_output=True, text=True,
@@ -126,6 +128,7 @@ def test_bad_input_is_one_line(args, message, tmp_path):
 
 
 @requires_render
+@pytest.mark.slow
 def test_score_writes_per_object_iou_of_a_model_on_a_dataset(tmp_path):
     arrays = tiny_dataset(0, 2)
     save_dataset(tmp_path / "d.npz", arrays, {})

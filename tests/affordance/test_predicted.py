@@ -90,6 +90,7 @@ def test_a_visual_run_trains_and_evaluates_with_a_predicted_affordance(tmp_path)
     assert summary["frames"] == 400
 
 
+@pytest.mark.slow
 def test_predicted_needs_a_camera_and_a_model_file(tmp_path):
     done = train("obs.affordance=predicted")
     assert done.returncode != 0 and "obs.affordance=predicted: obs=state has no camera" in done.stderr

@@ -73,6 +73,7 @@ def test_a_fixed_std_or_one_not_asked_to_follow_the_demonstrations_is_left_as_it
         assert torch.allclose(actor.get_dist(demos[:2].clone(False)).stddev, torch.full((2, 30), std))
 
 
+@pytest.mark.slow
 def test_the_term_in_a_ppo_update_pulls_the_policy_to_the_demonstrations_in_proportion_to_its_weight():
     def run(initial):
         torch.manual_seed(0)

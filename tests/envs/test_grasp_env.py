@@ -27,11 +27,13 @@ def _rollout(env, actions):
     return torch.stack(frames)
 
 
+@pytest.mark.slow
 def test_specs_of_the_base_env_and_the_noisy_normalised_env(cfg):
     check_env_specs(make_base_env(cfg, 3, seed=0))
     check_env_specs(make_env(compose_config("experiment=smoke", "noise=heavy"), 2, seed=0, normalize=True))
 
 
+@pytest.mark.slow
 def test_same_seed_same_rollout_other_seed_other_rollout(cfg):
     actions = torch.rand(30, 3, 30, generator=torch.Generator().manual_seed(0)) * 2 - 1
     first = _rollout(make_base_env(cfg, 3, seed=5), actions)

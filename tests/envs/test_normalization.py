@@ -26,6 +26,7 @@ def _normalised_rollout(transform, steps: int = 40):
 
 
 @pytest.mark.parametrize("decay", [0.9999, 0.9])
+@pytest.mark.slow
 def test_batch_vecnorm_is_vecnormv2_to_the_bit(decay):
     kwargs = dict(in_keys=list(NORMALIZED_KEYS), decay=decay, eps=1e-4, reduce_batch_dims=True)
     plain, plain_state = _normalised_rollout(VecNormV2(**kwargs))
@@ -54,6 +55,7 @@ def _statistics(state: dict) -> dict:
     return state["transforms.0._extra_state"]
 
 
+@pytest.mark.slow
 def test_the_statistics_hold_after_the_configured_frames_and_a_resumed_env_keeps_them():
     kwargs = dict(in_keys=list(NORMALIZED_KEYS), decay=0.9999, eps=1e-4, reduce_batch_dims=True)
     # 3 worlds, one process: 3 frames a step; updated over the reset and 10 steps.
@@ -124,6 +126,7 @@ def _quickstart_rollout(plain: bool) -> tuple[list, dict, BatchVecNorm | VecNorm
     return frames, state, norm
 
 
+@pytest.mark.slow
 def test_the_packed_statistics_of_the_quickstarts_env_are_vecnormv2s_to_the_bit():
     plain, plain_state, _ = _quickstart_rollout(plain=True)
     packed, packed_state, norm = _quickstart_rollout(plain=False)

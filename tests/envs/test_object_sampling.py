@@ -43,6 +43,7 @@ def test_each_object_is_weighted_by_its_own_recent_failures():
     assert resumed.weights == pytest.approx(sampler.weights)
 
 
+@pytest.mark.slow
 def test_set_weights_draw_the_objects_and_no_weights_draw_what_the_task_always_drew():
     cfg = compose_config(*QUICK)
     plain, unset, weighted = (make_base_env(cfg, worlds=3, seed=7) for _ in range(3))
@@ -60,6 +61,7 @@ def test_set_weights_draw_the_objects_and_no_weights_draw_what_the_task_always_d
         env.close()
 
 
+@pytest.mark.slow
 def test_a_balanced_training_env_draws_the_failed_object_more_often_and_evaluation_is_unchanged():
     cfg = compose_config(*QUICK, "object_sampling=balanced", "object_sampling.smoothing=0.01")
     env = make_env(cfg, worlds=3, seed=0, normalize=False)

@@ -13,7 +13,7 @@ from tests.conftest import compose_config
 @pytest.fixture(scope="session")
 def trained(tmp_path_factory):
     """A Trainer after ``experiment=smoke method=graff`` (one object, 400 frames), its env still open."""
-    from dexvip.train import Trainer
+    from dexvip.training.loop import Trainer
 
     run_dir = tmp_path_factory.mktemp("smoke_run")
     trainer = Trainer(compose_config("experiment=smoke", "method=graff", "eval.after_training=false"), run_dir)

@@ -18,15 +18,15 @@ from omegaconf import OmegaConf
 from torchrl.envs import VecNormV2
 
 from dexvip import paths
-from dexvip.checkpoint import CheckpointError
 from dexvip.evaluation.cli import run
 from dexvip.evaluation.config import register_config
+from dexvip.evaluation.metrics import Protocol
 from dexvip.evaluation.policies import ActorPolicy, WorldPolicy
 from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import EvaluationError, episode_schedule
 from dexvip.evaluation.rollout import evaluate_episodes, run_batch
 from dexvip.evaluation.worlds import WorldSettings, build_env, observation_stats
-from dexvip.metrics import Protocol
+from dexvip.training.checkpoint import CheckpointError
 from tests.conftest import compose_config, requires_render
 
 SUMMARY_LINE = re.compile(r"^success=\S+ stability=\S+ functionality=\S+ posture=\S+$")
@@ -87,6 +87,7 @@ def test_a_checkpoint_from_before_a_learner_setting_existed_is_evaluated(trained
     assert all(torch.equal(a, b) for a, b in zip(policy.actor.state_dict().values(), current.actor.state_dict().values()))
 
 
+@pytest.mark.slow
 def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     result = subprocess.run(
@@ -234,6 +235,7 @@ def test_robustness_grid_rescales_and_reweighs_the_object(trained, tmp_path, cap
     assert "success (%) by object mass" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_an_eval_option_sets_the_episodes_and_the_workers_which_do_not_change_a_sampled_evaluation(trained, tmp_path):
     # The run was trained with the paper's 100 episodes per object and one worker (cfg.eval): the option wins.
     assert (trained.cfg.eval.episodes_per_object, trained.cfg.eval.workers) == (100, 1)
@@ -258,7 +260,7 @@ def test_an_eval_option_sets_the_episodes_and_the_workers_which_do_not_change_a_
 def test_video_of_an_episode_has_a_frame_every_few_steps(trained, tmp_path):
     import imageio.v3 as iio
 
-    from dexvip.video import VideoSettings
+    from dexvip.evaluation.video import VideoSettings
 
     cfg = trained.cfg
     protocol = smoke_protocol(cfg, stability=False)
@@ -275,6 +277,7 @@ def test_video_of_an_episode_has_a_frame_every_few_steps(trained, tmp_path):
     assert frames[:, :8, :40].mean() < frames[:, 20:].mean()  # the caption band is dark
 
 
+@pytest.mark.slow
 def test_scripted_oracle_succeeds_on_an_object_it_lifts():
     from dexvip.sim import oracle
     from dexvip.sim.objects import object_set

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from dexvip.metrics import (
+from dexvip.evaluation.metrics import (
     DIRECTIONS,
     EpisodeTrace,
     Protocol,

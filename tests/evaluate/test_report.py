@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import re
+import shlex
 
 import numpy as np
 import pytest
@@ -13,10 +15,10 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from dexvip import paths
+from dexvip.evaluation.metrics import EpisodeResult, Protocol, summarize
 from dexvip.evaluation.protocol import EpisodeSpec
 from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
 from dexvip.evaluation.writers import write_evaluation, write_robustness
-from dexvip.metrics import EpisodeResult, Protocol, summarize
 from dexvip.reporting.build import build_report
 from dexvip.reporting.cli import register_config, run
 from dexvip.reporting.questions import frames_to_reach, learning_curve, speed_answer
@@ -96,6 +98,102 @@ def write_priors_file(path) -> str | None:
     return str(path)
 
 
+NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+
+
+def numbers(text: str) -> list[float]:
+    """The numbers written in ``text``, in order (``300k`` is 300)."""
+    return [float(n) for n in NUMBER.findall(text)]
+
+
+def frames(text: str) -> int:
+    """A frame count as the report writes it: ``300k`` or ``1.2M``."""
+    return round(float(text[:-1]) * {"k": 1e3, "M": 1e6}[text[-1]])
+
+
+def markdown_tables(text: str) -> list[tuple[list[str], list[dict[str, str]]]]:
+    """Every Markdown table of ``text`` (a block of lines starting with ``|``): its header's cells and its rows,
+    each keyed by the header (the rule line under the header left out)."""
+    tables, block = [], []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("|"):
+            block.append([cell.strip() for cell in line.strip()[1:-1].split("|")])
+        elif block:
+            tables.append((block[0], [dict(zip(block[0], cells)) for cells in block[2:]]))
+            block = []
+    return tables
+
+
+def table(text: str, first_column: str) -> list[dict[str, str]]:
+    """The rows of the first table of ``text`` whose header starts with ``first_column``."""
+    return next(rows for header, rows in markdown_tables(text) if header[0] == first_column)
+
+
+def table_after(text: str, line_start: str) -> list[dict[str, str]]:
+    """The rows of the first table after the first line of ``text`` starting with ``line_start``."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(line_start))
+    return markdown_tables("\n".join(lines[start + 1:]))[0][1]
+
+
+def keyed(rows: list[dict[str, str]], *columns: str) -> dict:
+    """``rows`` keyed by their cell in ``columns`` (a tuple of cells for several)."""
+    return {(row[columns[0]] if len(columns) == 1 else tuple(row[c] for c in columns)): row for row in rows}
+
+
+def section(report: str, title: str) -> str:
+    """The report's section headed ``## title``, up to the next heading."""
+    lines = report.splitlines()
+    start = lines.index(f"## {title}")
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    return "\n".join(lines[start:end])
+
+
+def questions(report: str) -> dict[str, str]:
+    """The bullets of the Questions section keyed by their bold topic: ``- **Posture**: ...`` -> ``Posture``."""
+    found = re.finditer(r"^- \*\*(?P<topic>[^*]+)\*\*(?P<text>.*)$", section(report, "Questions"), re.MULTILINE)
+    return {match["topic"]: match["text"] for match in found}
+
+
+def statement(text: str) -> str:
+    """What a question's bullet says before its answer, without the parenthesis that titles it."""
+    said = text.split("**Answer**")[0].strip()
+    return said[said.index("): ") + 3:] if said.startswith("(") else said.removeprefix(":").strip()
+
+
+def verdicts(text: str) -> list[str]:
+    """The verdicts of an answer, one per pair compared: ``**Answer** (the question): a; b.`` -> ``[a, b]``."""
+    answer = text[text.index("**Answer** ("):]
+    return answer[answer.index("): ") + 3:].removesuffix(".").split("; ")
+
+
+def first_table(text: str) -> list[str]:
+    """The lines of the first markdown table of ``text``: from its first line starting with ``|`` to the next blank."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].strip()), len(lines))
+    return lines[start:end]
+
+
+def headline(report: str) -> tuple[str, dict[str, str]]:
+    """The line under the summary table, ``dexvip_vs_graff posture=1.00 success=1.00``: its name and values."""
+    name, *values = first_table(report)[-1].split()
+    return name, dict(value.split("=", 1) for value in values)
+
+
+def report_command(report: str) -> list[str]:
+    """The arguments of the command the Reproduce section gives to write the report again."""
+    (line,) = (line for line in section(report, "Reproduce").splitlines() if line.startswith("python -m dexvip.report "))
+    return shlex.split(line)[3:]
+
+
+def summary_csv(path) -> tuple[list[str], list[dict[str, str]]]:
+    """``summary.csv``'s columns and rows."""
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        return list(reader.fieldnames), list(reader)
+
+
 @pytest.fixture
 def sweep(tmp_path, evaluated, trained):
     """dexvip and touch, 2 seeds each, noise-free; dexvip under heavy noise, 2 seeds; plus the real smoke run."""
@@ -113,37 +211,56 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     out = tmp_path / "report"
     overrides = [f"dirs=[{root},{real_run}]", f"out_dir={out}"] + ([f"priors_file={priors}"] if priors else [])
     run(report_config(*overrides))
-    assert "4 figures" in capsys.readouterr().out
+    printed = re.search(r"\((\d+) figures: (.*)\)$", capsys.readouterr().out.strip())
+    assert int(printed[1]) == len(FIGURES) and printed[2].split(", ") == sorted(FIGURES)
     for name in FIGURES:
         with Image.open(out / name) as image:
             assert image.width > 300 and image.height > 200, name
     index = (out / "README.md").read_text()
-    for name in FIGURES:
-        assert f"({name})" in index
-    assert "| dexvip | 2 | 24 |" in index and "| dexvip (noise heavy) | 2 | 24 |" in index
-    assert "| graff | 1 | 2 |" in index  # the real smoke run, evaluated on 2 episodes
-    # dexvip grasps every episode, touch none: the paired success difference is 100 on all 24 pairs, 2 seeds.
-    assert "| touch | Success | 100.0 [100.0, 100.0] | 1.00 | 24 | 2 |" in index
+    assert sorted(re.findall(r"!\[[^]]*\]\(([^)]+)\)", index)) == sorted(FIGURES)
+    summary = keyed(table(section(index, "Summary"), "method"), "method")
+    # The real smoke run (graff) was evaluated on 2 episodes.
+    assert {name: (int(row["seeds"]), int(row["episodes"])) for name, row in summary.items()} == {
+        "dexvip": (2, 24), "dexvip (noise heavy)": (2, 24), "touch": (2, 24), "graff": (1, 2)}
+    paired = keyed(table(section(index, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
+    # dexvip grasps every episode, touch none: the paired success difference is 100 on all 24 pairs, 2 seeds;
     # Functionality pairs only episodes both methods grasped: none here.
-    assert "| touch | Functionality | – [–, –] | – | 0 | 2 |" in index
+    touch, functionality = paired["touch", "Success"], paired["touch", "Functionality"]
+    assert numbers(touch["mean paired difference [95% CI]"]) == [100.0, 100.0, 100.0]
+    assert (float(touch["P(improvement)"]), int(touch["pairs"]), int(touch["seeds"])) == (1.0, 24, 2)
+    assert numbers(functionality["mean paired difference [95% CI]"] + functionality["P(improvement)"]) == []
+    assert (int(functionality["pairs"]), int(functionality["seeds"])) == (0, 2)
+    # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
+    assert (int(paired["graff", "Success"]["pairs"]), int(paired["graff", "Success"]["seeds"])) == (2, 1)
     # Each grasp of the made-up runs ends 2 cm from the affordance region.
-    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | 2.0 cm (24 grasps) |" in index
+    dexvip = keyed(table(section(index, "Questions"), "Functionality"), "Functionality")["dexvip"]
+    assert numbers(dexvip["mean ± std over seeds"]) == [100.0, 0.0, 2]
+    assert numbers(dexvip["hand–affordance distance of the grasps (median)"]) == [2.0, 24]
     # Comparisons stay within one noise setting; the question on noise pairs the noisy runs with the noise-free:
     # 6 of 12 episodes a seed succeed under noise, all 12 without (ties half: 6 of 24 pairs).
-    assert "| dexvip (noise heavy) | Success |" not in index
-    assert ("**Under noise** (success; the paper: 64% under heavy noise against 68% without): dexvip (noise heavy) "
-            "50.0 ± 0.0 (2 seeds) against dexvip 100.0 ± 0.0 (2 seeds), 0.50x; paired P(improvement) of the noisy "
-            "over the noise-free 0.25 (24 pairs, 2 seeds). **Answer** (does dexvip keep its noise-free Success under "
-            "noise?): dexvip (noise heavy): no, lower.") in index
-    assert "| mug_standin | 12 |" in index and "| cup_standin | 12 |" in index
-    # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
-    assert re.search(r"^\| graff \| Success \| .* \| 2 \| 1 \|$", index, re.MULTILINE)
-    assert "2 seeds x 12 episodes per cell" in index
+    assert "dexvip (noise heavy)" not in {other for other, _ in paired}
+    under_noise = questions(index)["Under noise"]
+    # noisy 50 ± 0 (2 seeds), noise-free 100 ± 0 (2 seeds), ratio 0.5; P(improvement) 0.25 over 24 pairs, 2 seeds
+    assert numbers(statement(under_noise)) == [50.0, 0.0, 2, 100.0, 0.0, 2, 0.5, 0.25, 24, 2]
+    assert verdicts(under_noise) == ["dexvip (noise heavy): no, lower"]
+    per_object = keyed(table_after(section(index, "Per object"), "**dexvip** ("), "object")
+    assert {name: int(row["episodes (all seeds)"]) for name, row in per_object.items()} == {"mug_standin": 12,
+                                                                                         "cup_standin": 12}
+    robustness = section(index, "Robustness")
+    (cell_line,) = (line for line in robustness.splitlines() if line.startswith("**dexvip**:"))
+    assert numbers(cell_line) == [2, 12]  # seeds, episodes per cell
+    grid = table_after(robustness, "**dexvip**:")
+    assert [row["mass \\ scale"] for row in grid] == ["0.5", "1", "1.5"]
+    assert {row[scale] for row in grid for scale in ("0.8x", "1.2x")} == {"100.0"}
     if priors:
-        assert "4 objects' consensus human poses" in index
-    summary = (out / "summary.csv").read_text().splitlines()
-    assert summary[0].startswith("method,reward,noise,seeds,episodes,success_mean,success_std")
-    assert any(line.startswith("dexvip,,none,2,24,100.0,0.0") for line in summary)  # older runs: no reward
+        caption = [line for line in section(index, "TSNE of hand poses (Supp. C)").splitlines() if line][-1]
+        assert re.search(r"(\d+) objects' consensus human poses", caption)[1] == "4"
+    header, rows = summary_csv(out / "summary.csv")
+    assert header[:7] == ["method", "reward", "noise", "seeds", "episodes", "success_mean", "success_std"]
+    row = next(row for row in rows if (row["method"], row["noise"]) == ("dexvip", "none"))
+    assert row["reward"] == ""  # older runs: no reward
+    assert (int(row["seeds"]), int(row["episodes"]), float(row["success_mean"]), float(row["success_std"])) == (
+        2, 24, 100.0, 0.0)
 
 
 def test_report_of_an_empty_sweep_exits_with_one_line(tmp_path):
@@ -151,14 +268,6 @@ def test_report_of_an_empty_sweep_exits_with_one_line(tmp_path):
         run(report_config(f"dirs=[{tmp_path}]"))
     text = str(exit_info.value.code)
     assert text.startswith("report: no run found in") and "\n" not in text
-
-
-def first_table(text: str) -> list[str]:
-    """The lines of the first markdown table of ``text``: from its first line starting with ``|`` to the next blank."""
-    lines = text.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
-    end = next((i for i in range(start, len(lines)) if not lines[i].strip()), len(lines))
-    return lines[start:end]
 
 
 def build(tmp_path, root, *overrides: str) -> str:
@@ -190,58 +299,66 @@ def test_a_variant_is_its_own_group(compared, tmp_path):
     assert list(groups) == ["dexvip", "dexvip (reward aff_touch)", "dexvip (reward aff_touch, noise heavy)", "graff"]
     assert [r.seed for r in groups["dexvip (reward aff_touch)"]] == [0, 1]
     report = build(tmp_path, compared)
-    assert "| dexvip | 2 | 24 | 100.0 ± 0.0 |" in report
-    assert "| dexvip (reward aff_touch) | 2 | 24 | 50.0 ± 0.0 |" in report
-    assert "| dexvip (reward aff_touch, noise heavy) | 1 | 12 |" in report
+    summary = table(section(report, "Summary"), "method")
+    assert [(row["method"], int(row["seeds"]), int(row["episodes"]), numbers(row["Success"])) for row in summary] == [
+        ("dexvip", 2, 24, [100.0, 0.0]), ("dexvip (reward aff_touch)", 2, 24, [50.0, 0.0]),
+        ("dexvip (reward aff_touch, noise heavy)", 1, 12, [50.0, 0.0]), ("graff", 2, 24, [0.0, 0.0])]
     # The variant is compared with dexvip as a method of its own: dexvip grasps the 12 pairs the variant does not.
-    assert "| dexvip (reward aff_touch) | Success | 50.0 [" in report
-    summary = (tmp_path / "report" / "summary.csv").read_text().splitlines()
-    assert any(line.startswith("dexvip,full,none,2,24,100.0,0.0") for line in summary)
-    assert any(line.startswith("dexvip,aff_touch,none,2,24,50.0,0.0") for line in summary)
-    assert any(line.startswith("dexvip,aff_touch,heavy,1,12,50.0,0.0") for line in summary)
+    paired = keyed(table(section(report, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
+    variant = paired["dexvip (reward aff_touch)", "Success"]
+    assert numbers(variant["mean paired difference [95% CI]"])[0] == 50.0 and int(variant["pairs"]) == 24
+    _, rows = summary_csv(tmp_path / "report" / "summary.csv")
+    assert {(r["method"], r["reward"], r["noise"]): (int(r["seeds"]), int(r["episodes"]), float(r["success_mean"]),
+                                                     float(r["success_std"])) for r in rows} == {
+        ("dexvip", "full", "none"): (2, 24, 100.0, 0.0), ("dexvip", "aff_touch", "none"): (2, 24, 50.0, 0.0),
+        ("dexvip", "aff_touch", "heavy"): (1, 12, 50.0, 0.0), ("graff", "aff", "none"): (2, 24, 0.0, 0.0)}
 
 
 def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(compared, tmp_path):
     report = build(tmp_path, compared)
-    table = first_table(report)
-    assert table[0].startswith("| method | seeds | episodes | Success |")
-    assert table[-1] == "dexvip_vs_graff posture=1.00 success=1.00"
+    assert markdown_tables(report)[0][0][:4] == ["method", "seeds", "episodes", "Success"]
+    assert headline(report) == ("dexvip_vs_graff", {"posture": "1.00", "success": "1.00"})
     assert report.index("## Summary") < report.index("## Questions") < report.index("![")
-    questions = report[report.index("## Questions"):report.index("## Runs")]
-    assert ("**Posture**: dexvip vs graff: P(improvement) 1.00, mean paired difference 10.0 [10.0, 10.0] "
-            "(24 pairs, 2 seeds); dexvip vs noprior: n/a (no noprior runs)") in questions
-    assert ("dexvip 100.0 ± 0.0 (2 seeds) vs graff 0.0 ± 0.0 (2 seeds); paired P(improvement) 1.00 "
-            "(24 pairs, 2 seeds)") in questions
+    asked = questions(report)
+    against_graff, against_noprior = statement(asked["Posture"]).removesuffix(".").split("; ")
+    assert numbers(against_graff) == [1.0, 10.0, 10.0, 10.0, 24, 2]  # P(improvement), difference [CI], pairs, seeds
+    assert against_noprior.endswith(": n/a (no noprior runs)")
+    assert verdicts(asked["Posture"]) == ["against graff: yes", "against noprior: cannot be told (no noprior runs)"]
+    # dexvip 100 ± 0 (2 seeds) vs graff 0 ± 0 (2 seeds); P(improvement) 1 over 24 pairs, 2 seeds
+    assert numbers(statement(asked["Success"])) == [100.0, 0.0, 2, 0.0, 0.0, 2, 1.0, 24, 2]
+    assert verdicts(asked["Success"]) == ["yes, higher"]
     # write_run's training (5000 frames) is one window, and graff's success there is 0.
-    assert "n/a (graff's final training success, its window ending at 100k, is 0.0%: there is nothing to reach)" in questions
-    assert "| dexvip | 100.0 ± 0.0 (2 seeds) | 2.0 cm (24 grasps) | n/a (no com runs) | n/a (no noprior runs) |" in questions
-    assert "Functionality** of the affordance methods and the controls (a grasp is functional with its hand points " \
-        "on average within 3 cm of the region):" in questions
-    assert "| graff | – (2 seeds) | – (no grasp) |" in questions
-    assert "| com | n/a (no com runs) |  |  |  |" in questions
-    assert ("**Answer** (is dexvip's Posture higher than graff's and noprior's? Posture is measured on successful "
-            "grasps): against graff: yes; against noprior: cannot be told (no noprior runs).") in questions
-    assert "**Answer** (is dexvip's Success at least graff's?): yes, higher." in questions
-    assert ("**Answer** (is the Functionality of dexvip and graff higher than com's and noprior's? Functionality is "
-            "measured on successful grasps): dexvip against com: cannot be told (no com runs); dexvip against "
-            "noprior: cannot be told (no noprior runs); graff against com: cannot be told (no com runs); graff "
-            "against noprior: cannot be told (no noprior runs).") in questions
-    reproduce = report[report.index("## Reproduce"):]
-    assert f"python -m dexvip.report 'dirs=[{compared}]' out_dir={tmp_path / 'report'}" in reproduce
-    assert "- dexvip: `python -m dexvip.train -m experiment=cpu_compare method=dexvip seed=0,1`" in reproduce
-    assert ("- dexvip (reward aff_touch): `python -m dexvip.train -m experiment=cpu_compare method=dexvip "
-            "reward=aff_touch seed=0,1`") in reproduce
-    assert "- graff: seeds 0, 1 without `.hydra/overrides.yaml`" in reproduce
-    assert "- `abc1234`: 4 runs" in reproduce and "- `unknown`: 3 runs" in reproduce
+    assert numbers(statement(asked["Speed of learning"])) == [100, 0.0]  # its window's end (k frames), its success
+    assert verdicts(asked["Speed of learning"]) == ["not tested: graff did not learn"]
+    assert numbers(asked["Functionality"]) == [3.0]  # the protocol's threshold (cm)
+    functionality = keyed(table(section(report, "Questions"), "Functionality"), "Functionality")
+    assert list(functionality) == ["dexvip", "graff", "com", "noprior"]
+    assert [numbers(cell) for cell in list(functionality["dexvip"].values())[1:3]] == [[100.0, 0.0, 2], [2.0, 24]]
+    assert list(functionality["dexvip"].values())[3:] == ["n/a (no com runs)", "n/a (no noprior runs)"]
+    assert list(functionality["graff"].values())[1:3] == ["– (2 seeds)", "– (no grasp)"]
+    assert list(functionality["com"].values())[1:] == ["n/a (no com runs)", "", "", ""]
+    (answer,) = (line for line in section(report, "Questions").splitlines() if line.startswith("**Answer**"))
+    assert verdicts(answer) == [f"{name} against {control}: cannot be told (no {control} runs)"
+                                for name in ("dexvip", "graff") for control in ("com", "noprior")]
+    assert report_command(report) == [f"dirs=[{compared}]", f"out_dir={tmp_path / 'report'}"]
+    reproduce = section(report, "Reproduce")
+    commands = {name: shlex.split(command) for name, command in re.findall(r"^- (.+?): `(.+)`$", reproduce, re.MULTILINE)}
+    train = ["python", "-m", "dexvip.train", "-m", "experiment=cpu_compare", "method=dexvip"]
+    assert commands == {"dexvip": [*train, "seed=0,1"], "dexvip (reward aff_touch)": [*train, "reward=aff_touch", "seed=0,1"]}
+    unknown = dict(re.findall(r"^- (.+?): seeds (.+) without `\.hydra/overrides\.yaml`$", reproduce, re.MULTILINE))
+    assert unknown == {"dexvip (reward aff_touch, noise heavy)": "0", "graff": "0, 1"}
+    versions = {version: int(n) for version, n in re.findall(r"^- `([^`]+)`: (\d+) runs?$", reproduce, re.MULTILINE)}
+    assert versions == {"abc1234": 4, "unknown": 3}
 
 
 def test_without_graff_the_headline_is_not_available(tmp_path):
     root = tmp_path / "sweep"
     write_run(root, "dexvip", "none", 0, 1.0, 70.0, reward="full", method_reward="full")
     report = build(tmp_path, root)
-    assert first_table(report)[-1] == "dexvip_vs_graff posture=n/a success=n/a"
-    assert "**Success** of dexvip vs graff: n/a (no graff runs)" in report
-    assert "n/a (no graff runs)" in report[report.index("**Speed of learning**"):]
+    assert headline(report) == ("dexvip_vs_graff", {"posture": "n/a", "success": "n/a"})
+    asked = questions(report)
+    assert asked["Success"].endswith(": n/a (no graff runs)")
+    assert asked["Speed of learning"].endswith(": n/a (no graff runs)")
 
 
 def write_training(root, method: str, seed: int, window_success: list[float]):
@@ -265,6 +382,17 @@ def training_groups(root, dexvip: list[float]):
     return group_runs([load_run(path) for path in sorted(root.iterdir())])
 
 
+def speed_numbers(answer: str) -> dict:
+    """The numbers of ``speed_answer``: graff's final training success (%) and the end of its window (frames),
+    each group's (seeds, frames) to reach it (None: not reached), and the ratio of the frames."""
+    said = statement(answer.removeprefix("**Speed of learning** "))
+    level = re.search(r"final (?P<level>[\d.]+)% \(its window ending at (?P<end>\S+)\)", said)
+    reached = {name: (int(seeds), frames(at) if at else None) for name, seeds, at in
+               re.findall(r"(\w+) \((\d+) seeds?\)(?: at (\S+) frames|: not reached)", said)}
+    return {"level": level["level"], "level_window_end": frames(level["end"]), "reached": reached,
+            "ratio": re.search(r"; ratio (n/a|[\d.]+)", said)[1]}
+
+
 def test_frames_to_reach_graffs_final_training_success(tmp_path):
     groups = training_groups(tmp_path, [20, 40, 60, 60, 60])
     graff = learning_curve(groups["graff"], 100_000)
@@ -273,10 +401,9 @@ def test_frames_to_reach_graffs_final_training_success(tmp_path):
     assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), graff[-1][1]) == 300_000
     assert frames_to_reach(graff, graff[-1][1]) == 500_000
     answer = speed_answer(groups, "dexvip")
-    assert ("graff's final 50.0% (its window ending at 500k) is reached by dexvip (1 seed) at 300k frames, "
-            "graff (2 seeds) at 500k frames") in answer
-    assert answer.endswith("ratio 0.60 (dexvip's frames / graff's, below 1: faster; the paper: 0.8). **Answer** (does "
-                           "dexvip reach graff's final training success in fewer frames?): yes.")
+    assert speed_numbers(answer) == {"level": "50.0", "level_window_end": 500_000,
+                                     "reached": {"dexvip": (1, 300_000), "graff": (2, 500_000)}, "ratio": "0.60"}
+    assert verdicts(answer) == ["yes"]
 
 
 def test_a_graff_that_never_grasped_leaves_nothing_to_reach(tmp_path):
@@ -284,9 +411,8 @@ def test_a_graff_that_never_grasped_leaves_nothing_to_reach(tmp_path):
     write_training(tmp_path, "dexvip", 0, [0, 20, 40])
     groups = group_runs([load_run(path) for path in sorted(tmp_path.iterdir())])
     answer = speed_answer(groups, "dexvip")
-    assert answer.endswith("n/a (graff's final training success, its window ending at 300k, is 0.0%: there is "
-                           "nothing to reach). **Answer** (does dexvip reach graff's final training success in fewer "
-                           "frames?): not tested: graff did not learn.")
+    assert numbers(statement(answer.removeprefix("**Speed of learning** "))) == [300, 0.0]  # window end (k), success
+    assert verdicts(answer) == ["not tested: graff did not learn"]
 
 
 def test_a_graff_that_trained_to_some_success_but_never_grasped_in_evaluation_is_no_level_to_reach(tmp_path):
@@ -294,27 +420,29 @@ def test_a_graff_that_trained_to_some_success_but_never_grasped_in_evaluation_is
     graff = write_run(tmp_path, "graff", "none", 0, 0.0, 0.0)
     (graff / "metrics.jsonl").write_text(json.dumps({"frames": 1000, "success_rate": 0.02}) + "\n")
     groups = group_runs([load_run(path) for path in sorted(tmp_path.iterdir())])
-    assert speed_answer(groups, "dexvip").endswith(
-        "not tested: graff (12 episodes) made no successful grasp in evaluation, so its final training success "
-        "(2.0%) is no level of skill to reach.")
+    (verdict,) = verdicts(speed_answer(groups, "dexvip"))
+    assert verdict.startswith("not tested: graff") and numbers(verdict) == [12, 2.0]  # its episodes, its success
 
 
 def test_a_reference_below_graffs_final_success_does_not_reach_it(tmp_path):
     groups = training_groups(tmp_path, [20, 30, 40, 45, 45])
     assert frames_to_reach(learning_curve(groups["dexvip"], 100_000), 50.0) is None
     answer = speed_answer(groups, "dexvip")
-    assert answer.endswith("dexvip (1 seed): not reached (by 500k), graff (2 seeds) at 500k frames; ratio n/a. "
-                           "**Answer** (does dexvip reach graff's final training success in fewer frames?): no, dexvip "
-                           "did not reach it.")
+    speed = speed_numbers(answer)
+    assert speed["reached"] == {"dexvip": (1, None), "graff": (2, 500_000)} and speed["ratio"] == "n/a"
+    assert re.search(r"dexvip \(1 seed\): not reached \(by (\S+)\)", answer)[1] == "500k"
+    assert verdicts(answer) == ["no, dexvip did not reach it"]
 
 
-@pytest.mark.parametrize(("dexvip_success", "answer"), [(0.5, "yes, as high (the interval of the paired difference "
-                                                                 "holds 0)"), (0.0, "no, lower"), (1.0, "yes, higher")])
+@pytest.mark.parametrize(("dexvip_success", "answer"), [(0.5, "yes, as high"), (0.0, "no, lower"), (1.0, "yes, higher")])
 def test_the_success_answer_reads_the_interval_of_the_paired_difference(tmp_path, dexvip_success, answer):
     write_run(tmp_path / "sweep", "dexvip", "none", 0, dexvip_success, 70.0)
     write_run(tmp_path / "sweep", "graff", "none", 0, 0.5, 60.0)
     report = build(tmp_path, tmp_path / "sweep")
-    assert f"**Answer** (is dexvip's Success at least graff's?): {answer}." in report
+    paired = keyed(table(section(report, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
+    low, high = numbers(paired["graff", "Success"]["mean paired difference [95% CI]"])[1:]
+    assert (low <= 0 <= high) is (answer == "yes, as high")  # the interval the verdict reads
+    assert [verdict.split(" (")[0] for verdict in verdicts(questions(report)["Success"])] == [answer]
 
 
 ORACLE = {  # the format of results/oracle/metrics/results.json (write_evaluation), two of its objects and one more
@@ -334,12 +462,14 @@ def test_the_oracle_section_lists_the_runs_objects_first(tmp_path):
     oracle = tmp_path / "oracle.json"
     oracle.write_text(json.dumps(ORACLE))
     report = build(tmp_path, root, f"oracle_results={oracle}")
-    section = report[report.index("## The scripted oracle (reference for Functionality and Posture)"):]
-    assert "first the objects of this report's runs (1 of their 2)" in section
-    rows = [line for line in section.splitlines() if line.startswith("| ") and not line.startswith("| object")]
-    assert rows == ["| cup_standin | 10 | 80.0 | 40.0 | 12.5 | 67.4 |", "| apple | 10 | 70.0 | 50.0 | 100.0 | 69.2 |",
-                    "| mug | 10 | 0.0 | 0.0 | – | – |", "| overall | 30 | 38.9 | 31.9 | 81.0 | 66.4 |"]
-    assert f"oracle_results={oracle}" in report[report.index("## Reproduce"):]
+    oracle_section = section(report, "The scripted oracle (reference for Functionality and Posture)")
+    # The runs' objects it evaluated first: 1 of their 2.
+    assert re.search(r"\((\d+) of their (\d+)\)", oracle_section).groups() == ("1", "2")
+    rows = table(oracle_section, "object")
+    assert [list(row.values()) for row in rows] == [
+        ["cup_standin", "10", "80.0", "40.0", "12.5", "67.4"], ["apple", "10", "70.0", "50.0", "100.0", "69.2"],
+        ["mug", "10", "0.0", "0.0", "–", "–"], ["overall", "30", "38.9", "31.9", "81.0", "66.4"]]
+    assert f"oracle_results={oracle}" in report_command(report)
 
 
 def test_a_missing_oracle_file_is_a_one_line_error(tmp_path):
@@ -358,5 +488,7 @@ def test_an_oracle_evaluation_beside_the_report_is_its_reference_by_default(tmp_
     beside.parent.mkdir(parents=True)
     beside.write_text(json.dumps(ORACLE))
     report = build(tmp_path, root)
-    assert "| cup_standin | 10 | 80.0 | 40.0 | 12.5 | 67.4 |" in report
-    assert "oracle_results=" not in report[report.index("## Reproduce"):]
+    oracle_section = section(report, "The scripted oracle (reference for Functionality and Posture)")
+    cup = keyed(table(oracle_section, "object"), "object")["cup_standin"]
+    assert list(cup.values()) == ["cup_standin", "10", "80.0", "40.0", "12.5", "67.4"]
+    assert not any(argument.startswith("oracle_results=") for argument in report_command(report))

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import torch
 
-from dexvip.checkpoint import keep_snapshot, kept_snapshots, load_checkpoint, save_checkpoint, snapshot_path
 from dexvip.evaluation import selection
 from dexvip.evaluation.protocol import episode_schedule
+from dexvip.training.checkpoint import keep_snapshot, kept_snapshots, load_checkpoint, save_checkpoint, snapshot_path
 from tests.train.test_train import train
 
 
@@ -75,7 +75,8 @@ def test_a_finished_evaluated_run_resumed_is_left_as_it_is(tmp_path):
     assert again.returncode == 0, again.stderr[-2000:]
     assert "already complete and evaluated" in again.stdout
     assert (results.stat().st_mtime_ns, (tmp_path / "summary.json").read_text()) == before
-    # An archived copy (the run without its checkpoints, as results/ keeps it) is skipped on its summary alone.
+    # An archived copy (the run without its checkpoints, as bench/sweep_archive.sh keeps it) is skipped on its
+    # summary alone.
     shutil.rmtree(tmp_path / "checkpoints")
     restored = train(f"hydra.run.dir={tmp_path}", "resume=auto")
     assert restored.returncode == 0, restored.stderr[-2000:]

@@ -9,9 +9,9 @@ from hydra import compose, initialize_config_dir
 
 from dexvip import paths
 from dexvip.envs.factory import make_reward
+from dexvip.evaluation.oracle_lift import register_configs as register_oracle_configs
 from dexvip.rewards.landscape import BEHAVIOURS, KNOCK_OFF_DISTANCE, episode_return, trajectories, violations
 from dexvip.sim.oracle import OracleParams
-from dexvip.sim.oracle import register_configs as register_oracle_configs
 from dexvip.sim.world import load_assets, make_world
 from tests.conftest import compose_config
 

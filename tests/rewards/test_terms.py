@@ -19,6 +19,7 @@ from dexvip.rewards import (
 )
 from dexvip.rewards.terms import JOINT_LEVELS, TablePenalty
 from dexvip.sim import adroit_model
+from dexvip.sim.batch import BatchQuantities
 from dexvip.sim.task import StepQuantities
 from tests.conftest import compose_config
 
@@ -157,6 +158,38 @@ def test_reward_function_weights_and_reports_terms():
     assert total == pytest.approx(2.5)
 
 
+def test_batched_terms_equal_the_per_world_terms():
+    """Each term's batched form (``env.backend=mjwarp``) gives the per-world form's value in every world of a
+    batch that covers each term's cases: grasped or not, touch below and above the gates, lift heights,
+    table contact, hands near and far."""
+    terms = [
+        (1.0, SuccessReward()), (0.5, AffordanceReward(threshold=0.002, distance_cap=0.3, grasped_scale=3.0)),
+        (0.3, TouchReward(0.3)), (0.2, ComReward()), (0.4, LiftReward(0.1)), (0.1, TablePenalty()),
+        (0.1, TablePenalty(while_grasped=True, name="scoop")), (0.6, ReachReward(0.1)),
+        (0.7, PoseReward(lambda name: TARGET if name == "mug" else -TARGET, WEIGHTS, 0.3)),
+    ]
+    function = RewardFunction(terms)
+    steps = []
+    for i in range(24):
+        grasped = bool(i % 2)
+        scale = (0.02, 0.1, 0.6)[i % 3]
+        steps.append(quantities(
+            object_name=("mug", "apple")[i % 4 // 2], grasped=grasped, lifted=grasped and i % 3 == 0,
+            hand_object_contact=grasped, object_table_contact=not grasped, hand_table_contact=i % 5 < 2,
+            hand_points=RNG.uniform(-scale, scale, (10, 3)), aff_points=RNG.uniform(-0.05, 0.05, (20, 3)),
+            object_com=RNG.uniform(-0.05, 0.05, 3), object_lift=(i % 7 - 2) * 0.03,
+            joint_pos=TARGET + RNG.normal(0, 0.2, 30), **touching((i % 6) / 10),
+        ))
+    total, values = function.batched(BatchQuantities.from_steps(steps, ("apple", "mug")))
+    for i, q in enumerate(steps):
+        expected_total, expected = function(q)
+        assert {name: float(v[i]) for name, v in values.items()} == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        assert float(total[i]) == pytest.approx(expected_total, rel=1e-12, abs=1e-15)
+    # The batch covers both sides of every gate.
+    for name in ("succ", "touch", "lift", "table", "scoop", "reach", "pose"):
+        assert len(set(values[name].tolist())) > 1, name
+
+
 @pytest.mark.parametrize("name", ["full", "aff", "aff_touch", "touch", "com", "succ"])
 def test_every_reward_option_builds_its_terms(name):
     cfg = compose_config(f"reward={name}")
@@ -176,6 +209,7 @@ def test_unknown_pose_level_names_the_field():
         PoseReward(lambda n: TARGET, {"thumbs": 1.0}, 0.3)
 
 
+@pytest.mark.slow
 def test_a_priors_file_without_the_trained_object_is_an_error_at_start(tmp_path):
     import subprocess
     import sys

@@ -7,11 +7,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from dexvip import paths
+from dexvip.evaluation.oracle_lift import OracleRunConfig
 from dexvip.sim.oracle import (
     GraspType,
     OracleParams,
     OraclePolicy,
-    OracleRunConfig,
     choose_grasp_type,
     grasp_axis,
     heading_candidates,

@@ -37,6 +37,7 @@ def _box_asset(name="box", size=(0.06, 0.06, 0.12), drop=0.0):
     )
 
 
+@pytest.mark.slow
 def test_all_27_objects_build_reset_and_run_without_warnings(world_all):
     env = world_all
     assert env.task.objects.names == object_set("all") and len(object_set("all")) == 27
@@ -165,11 +166,12 @@ def test_an_object_too_large_for_the_table_is_an_error_naming_it(cfg):
     make_world(cfg.env, cfg.obs, [_box_asset(name="wide_box", size=(0.6, 0.6, 0.05))], seed=0)
 
 
+@pytest.mark.slow
 def test_objects_off_the_table_in_their_files_are_placed_or_refused_in_one_line(tmp_path, shared_data):
     """The real light bulb lies centred on the origin in its folder: loaded as is it rests on the table; with
     objects.keep_frame=true the command stops with one line naming the file, before any episode."""
     folder = shared_data / "contactdb" / "light_bulb"
-    command = [sys.executable, "-m", "dexvip.sim.oracle", "objects=custom", f"objects.contactdb_dirs=[{folder}]",
+    command = [sys.executable, "-m", "dexvip.evaluation.oracle_lift", "objects=custom", f"objects.contactdb_dirs=[{folder}]",
                "yaws=1", "env.episode_steps=20"]
     placed = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=paths.repo_root())
     assert placed.returncode == 0, placed.stderr[-2000:]

@@ -8,7 +8,7 @@ import errno
 import pytest
 import torch
 
-from dexvip.checkpoint import CheckpointError, keep_snapshot, kept_snapshots, load_checkpoint, save_checkpoint
+from dexvip.training.checkpoint import CheckpointError, keep_snapshot, kept_snapshots, load_checkpoint, save_checkpoint
 from tests.train.test_train import train
 
 

@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from dexvip import train
-from dexvip.cluster import ResumeAutoUnderSubmitit, sets_resume
+from dexvip.training import collectors
+from dexvip.training.cluster import ResumeAutoUnderSubmitit, sets_resume
 
 REPO = Path(__file__).resolve().parents[2]
 TIMING = {"wall_seconds", "fps", "collect_fps"}
@@ -152,6 +152,7 @@ def test_a_preempted_job_is_requeued_in_its_folder_and_ends_like_an_uninterrupte
 
 
 @requires_submitit
+@pytest.mark.slow
 def test_the_slurm_preset_submits_one_array_job_with_its_settings(tmp_path):
     """With stand-ins for sbatch, srun and sacct: the sbatch file the preset renders, and the jobs' overrides."""
     bin_dir = tmp_path / "bin"
@@ -212,14 +213,14 @@ def test_collector_processes_of_a_submitit_job_leave_its_signals_to_the_training
     """SLURM signals every process of a job: a collector process ignores SIGTERM and USR2 there (the training
     process checkpoints, requeues and stops it), and keeps their defaults elsewhere; Ctrl-C always."""
     monkeypatch.setenv("SUBMITIT_EXECUTOR", executor)
-    monkeypatch.setattr(train, "make_env", lambda *args: "env")
+    monkeypatch.setattr(collectors, "make_env", lambda *args: "env")
     cfg = OmegaConf.create({"collector": {"physics_threads": 1}})
     watched = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR2)
     saved = {s: signal.getsignal(s) for s in watched}
     try:
         for s in watched:
             signal.signal(s, signal.SIG_DFL)
-        assert train._collector_process_env(cfg, 1, 0, True, None) == "env"
+        assert collectors._collector_process_env(cfg, 1, 0, True, None) == "env"
         after = {s: signal.getsignal(s) for s in watched}
     finally:
         for s, handler in saved.items():

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from dexvip.checkpoint import load_checkpoint
+from dexvip.training.checkpoint import load_checkpoint
 from tests.train.test_train import data_fields, records, train_at_once
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dexvip.episodes import EpisodeStats, per_object_rates
+from dexvip.training.episodes import EpisodeStats, per_object_rates
 
 
 def _stats(success, lifted, objects) -> EpisodeStats:

@@ -7,10 +7,10 @@ import re
 import pytest
 import torch
 
-from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
 from dexvip.evaluation.worlds import observation_stats
-from dexvip.train import Trainer
+from dexvip.training.checkpoint import load_checkpoint
+from dexvip.training.loop import Trainer
 from tests.conftest import compose_config
 
 SMOKE = ("experiment=smoke", "eval.after_training=false")

@@ -11,8 +11,8 @@ import pytest
 import torch
 
 from dexvip.agents.models import collection_policy
-from dexvip.checkpoint import load_checkpoint, on_cpu
-from dexvip.train import Trainer
+from dexvip.training.checkpoint import load_checkpoint, on_cpu
+from dexvip.training.loop import Trainer
 from tests.conftest import compose_config
 from tests.train.test_train import records, train
 

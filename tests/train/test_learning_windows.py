@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -23,6 +25,7 @@ def write_run(path: Path, success_per_window: list[float], evaluation: float | N
     return path
 
 
+@pytest.mark.slow
 def test_against_divides_each_run_by_the_reference_run_of_its_seed(tmp_path):
     runs = {
         "none/seed 0": write_run(tmp_path / "a", [0.1, 0.5, 0.4], evaluation=60.0),
@@ -42,6 +45,7 @@ def test_against_divides_each_run_by_the_reference_run_of_its_seed(tmp_path):
                     "| 45.0 / 60.0 = 0.75× |"]
 
 
+@pytest.mark.slow
 def test_against_pools_the_seeds_of_a_setting(tmp_path):
     runs = {
         "none/seed 0": write_run(tmp_path / "a", [0.4, 0.6], evaluation=60.0),
@@ -61,6 +65,7 @@ def test_against_pools_the_seeds_of_a_setting(tmp_path):
                        "| 0.275 / 0.350 = 0.786× | 40.0 / 50.0 = 0.8× |")
 
 
+@pytest.mark.slow
 def test_a_metric_a_run_did_not_log_leaves_its_cells_empty(tmp_path):
     """A metric of newer code (e.g. ``lr``) beside an older run: blank cells, no warning; small values keep
     their digits."""

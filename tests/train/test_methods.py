@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import torch
 
-from dexvip.demos import DemoError, load_demos, most_similar, read_demo_file, record
 from dexvip.sim.objects import load_object
-from dexvip.train import Trainer
+from dexvip.training.demos import DemoError, load_demos, most_similar, read_demo_file, record
+from dexvip.training.loop import Trainer
 from tests.conftest import compose_config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -24,7 +24,7 @@ def demo_file(tmp_path_factory) -> Path:
     from hydra import compose, initialize_config_dir
 
     from dexvip import paths
-    from dexvip.sim.oracle import register_configs
+    from dexvip.evaluation.oracle_lift import register_configs
 
     register_configs()
     with initialize_config_dir(config_dir=str(paths.conf_dir()), version_base="1.3"):
@@ -35,6 +35,7 @@ def demo_file(tmp_path_factory) -> Path:
 
 
 @pytest.mark.parametrize("method", ["dexvip", "graff", "touch", "com", "noprior", "dapg"])
+@pytest.mark.slow
 def test_every_method_runs_the_smoke_experiment(method, tmp_path, demo_file):
     overrides = ["experiment=smoke", f"method={method}", "eval.after_training=false", "collector.total_frames=200"]
     if method == "dapg":
@@ -59,21 +60,26 @@ def _statistics(trainer):
     return {k: v.clone() for k, v in state[normaliser_prefix(state) + "_extra_state"].items()}
 
 
-def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path, demo_file):
+@pytest.mark.slow
+@pytest.mark.parametrize("std_from_demos", [True, False])
+def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path, demo_file, std_from_demos):
     """A new DAPG run: the normaliser's statistics move to the demonstrations' (count grows by their frames), then
-    behaviour cloning fits their mean action and sets the std to theirs, before any frame is collected."""
+    behaviour cloning fits their mean action and, with method.bc_std_from_demos, sets the std to theirs (else the
+    std stays the initial one), before any frame is collected."""
     from dexvip.agents.bc import bc_mean_squared_error
-    from dexvip.demos import load_demos
+    from dexvip.training.demos import load_demos
 
     cfg = compose_config("experiment=smoke", "method=dapg", f"method.demos={demo_file}", "collector.total_frames=200",
-                         "eval.after_training=false", "method.bc_pretrain_epochs=3", "agent.model.learned_std=true")
+                         "eval.after_training=false", "method.bc_pretrain_epochs=3", "agent.model.learned_std=true",
+                         f"method.bc_std_from_demos={str(std_from_demos).lower()}")
     assert (cfg.method.bc_weight_initial, cfg.method.bc_weight_decay, cfg.method.dapg_iteration_frames) == (0.01, 0.95, 40000)
     trainer = Trainer(cfg, tmp_path)
     try:
         demos = load_demos(demo_file, [load_object("cup_standin")])
         trainer.env.reset()
         before_stats = _statistics(trainer)
-        before_error = bc_mean_squared_error(trainer.actor, trainer._normalised_demos(demos.frames)).item()
+        before_error = bc_mean_squared_error(trainer.actor, trainer.bc.normalised(demos.frames)).item()
+        before_std = trainer.actor.get_dist(trainer.bc.normalised(demos.frames)[:1].clone(False)).stddev[0].detach()
         trainer._pretrain_bc()
         after_stats = _statistics(trainer)
         counts = [k for k in after_stats if k.startswith("count")]
@@ -82,10 +88,11 @@ def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path
         weight = 1 - 0.9999 ** len(demos.frames)
         expected = before_stats["loc.-|-.joint_pos"] * (1 - weight) + mean_joint_pos * weight
         assert torch.allclose(after_stats["loc.-|-.joint_pos"], expected, atol=1e-5)
-        normalised = trainer._normalised_demos(demos.frames)
+        normalised = trainer.bc.normalised(demos.frames)
         assert bc_mean_squared_error(trainer.actor, normalised).item() < 0.5 * before_error
         stddev = trainer.actor.get_dist(normalised[:1].clone(False)).stddev[0]
-        assert torch.allclose(stddev, demos.frames["action"].std(dim=0).clamp_min(1e-3), rtol=1e-4)
+        expected_std = demos.frames["action"].std(dim=0).clamp_min(1e-3) if std_from_demos else before_std
+        assert torch.allclose(stddev, expected_std, rtol=1e-4)
         # The collectors act with the clone.
         assert all(torch.equal(a, b) for a, b in zip(trainer.actor.parameters(), trainer.collection_actor.parameters()))
         summary = trainer.train()  # no second cloning
@@ -94,6 +101,7 @@ def test_dapg_starts_from_the_demonstrations_statistics_and_their_clone(tmp_path
         trainer.close()
 
 
+@pytest.mark.slow
 def test_bc_clones_and_is_evaluated_without_collecting_a_frame(tmp_path, demo_file):
     result = subprocess.run(
         [sys.executable, "-m", "dexvip.train", "experiment=smoke", "method=bc", f"method.demos={demo_file}",
@@ -109,6 +117,7 @@ def test_bc_clones_and_is_evaluated_without_collecting_a_frame(tmp_path, demo_fi
     assert (tmp_path / "checkpoints" / "last.pt").is_file()
 
 
+@pytest.mark.slow
 def test_dapg_behaviour_cloning_loss_falls_during_training(tmp_path, demo_file):
     result = subprocess.run(
         [sys.executable, "-m", "dexvip.train", "experiment=smoke", "method=dapg", f"method.demos={demo_file}",
@@ -121,6 +130,7 @@ def test_dapg_behaviour_cloning_loss_falls_during_training(tmp_path, demo_file):
     assert len(nll) == 5 and nll[-1] < nll[0] - 0.5
 
 
+@pytest.mark.slow
 def test_a_demo_file_of_the_wrong_shape_stops_before_training(tmp_path):
     bad = tmp_path / "bad.npz"
     np.savez(bad, version=np.array(1), objects=np.array(["cup"]), action=np.zeros((1, 5, 12), np.float32),
@@ -153,7 +163,7 @@ def test_demos_of_another_action_mode_are_refused_naming_the_setting(demo_file):
 def test_dapg_without_a_file_records_the_oracle_once_and_reuses_it(tmp_path, monkeypatch):
     """method.demos=null: the first run records (only lifting demonstrations kept), later runs read the cache;
     another world config is another cache entry."""
-    import dexvip.demos as demos_module
+    import dexvip.training.demos as demos_module
 
     monkeypatch.setenv("DEXVIP_CACHE", str(tmp_path / "cache"))
     cfg = compose_config("experiment=smoke", "method=dapg", "env.episode_steps=200", "env.action_mode=absolute")
@@ -187,6 +197,7 @@ def test_dapg_without_a_file_records_the_oracle_once_and_reuses_it(tmp_path, mon
     assert sorted(p.name for p in (tmp_path / "cache" / "demos").iterdir()) == [path.name]  # nothing cached
 
 
+@pytest.mark.slow
 def test_unknown_method_or_reward_is_one_line(tmp_path):
     for override in ("method=nope", "reward=nope"):
         result = subprocess.run(
@@ -199,7 +210,7 @@ def test_unknown_method_or_reward_is_one_line(tmp_path):
 
 @pytest.mark.parametrize("mode", ["absolute", "relative"])
 def test_demos_are_recorded_in_the_world_of_the_training_overrides(tmp_path, mode, capsys):
-    from dexvip.demos import main
+    from dexvip.training.demos import main
 
     out = tmp_path / "demos.npz"
     main(["record", "experiment=smoke", f"env.action_mode={mode}", "--per-object", "1", "--keep-failed", "--out", str(out)])
@@ -210,8 +221,9 @@ def test_demos_are_recorded_in_the_world_of_the_training_overrides(tmp_path, mod
     assert demos.frames.batch_size[0] == 50
 
 
+@pytest.mark.slow
 def test_a_bad_record_override_is_one_line(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "dexvip.demos", "record", "env.action_mod=relative"],
+    result = subprocess.run([sys.executable, "-m", "dexvip.training.demos", "record", "env.action_mod=relative"],
                             cwd=REPO, capture_output=True, text=True, timeout=120)
     assert result.returncode != 0 and "Traceback" not in result.stderr
     assert "env.action_mod" in result.stderr

@@ -11,10 +11,10 @@ import signal
 import pytest
 import torch
 
-from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
-from dexvip.ray_collection import RayError, ray_init_config, ray_installed
-from dexvip.train import Trainer
+from dexvip.training.checkpoint import load_checkpoint
+from dexvip.training.loop import Trainer
+from dexvip.training.ray_collection import RayError, ray_init_config, ray_installed
 from tests.conftest import compose_config
 from tests.train.test_learner_device import SHORT, pushed_weights
 from tests.train.test_train import _interrupt_a_long_run, data_fields, records, train
@@ -71,7 +71,7 @@ def test_collector_ray_keeps_the_cpu_collectors_settings_and_adds_rays():
 
 
 def test_collector_ray_without_ray_installed_is_one_line(tmp_path, monkeypatch):
-    monkeypatch.setattr("dexvip.ray_collection.ray_installed", lambda: False)
+    monkeypatch.setattr("dexvip.training.ray_collection.ray_installed", lambda: False)
     with pytest.raises(UserError, match=re.escape('collector.backend=ray: Ray is not installed here (pip install -e ".[cluster]")')):
         Trainer(compose_config("experiment=smoke", "collector=ray"), tmp_path)
 

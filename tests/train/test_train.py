@@ -14,11 +14,11 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from dexvip.checkpoint import load_checkpoint
 from dexvip.errors import UserError
-from dexvip.logs import MetricsLog, read_metrics
-from dexvip.run_header import describe_run, log_run_header, override_text, preset_settings
-from dexvip.train import Trainer
+from dexvip.training.checkpoint import load_checkpoint
+from dexvip.training.loop import Trainer
+from dexvip.training.records import MetricsLog, read_metrics
+from dexvip.training.run_header import describe_run, log_run_header, override_text, preset_settings
 from dexvip.validation import check_training_config
 from tests.conftest import compose_config
 
@@ -273,6 +273,32 @@ def test_seed_range_makes_one_run_per_seed_with_different_results(tmp_path):
     assert a["episode_reward"] != b["episode_reward"]
 
 
+@pytest.mark.parametrize("sweep", [["seed=0..1"], ["-m", "seed=range(0,2)"]], ids=["seed=0..1", "range"])
+def test_the_seed_range_and_hydras_range_sweep_launch_the_same_jobs(tmp_path, monkeypatch, sweep):
+    """``python -m dexvip.train`` through Hydra's launcher, its training task replaced by one that records each
+    job's seed, overrides and folder (no training)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    import dexvip.train as train_module
+
+    jobs = []
+
+    def record_job(cfg):
+        job = HydraConfig.get()
+        jobs.append((cfg.seed, job.job.override_dirname, Path(job.runtime.output_dir).relative_to(tmp_path)))
+
+    monkeypatch.setattr(train_module, "run", record_job)
+    monkeypatch.setattr(sys, "argv", ["dexvip.train", *sweep, "experiment=smoke", f"hydra.sweep.dir={tmp_path}"])
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    try:
+        train_module.main()
+    finally:  # Hydra configured logging and kept the last job's config for its own jobs: not the other tests'
+        root.handlers[:], root.level = handlers, level
+        HydraConfig.instance().cfg = None
+    assert jobs == [(0, "experiment=smoke,seed=0", Path("0")), (1, "experiment=smoke,seed=1", Path("1"))]
+
+
 @pytest.mark.slow
 def test_a_resumed_run_after_a_hard_kill_logs_every_batch_once(tmp_path):
     import signal
@@ -315,6 +341,7 @@ def test_a_bad_batch_or_device_setting_is_a_user_error_naming_the_key(tmp_path, 
         Trainer(compose_config("experiment=smoke", override), tmp_path)
 
 
+@pytest.mark.slow
 def test_a_misspelt_override_fails_in_one_line_without_traceback(tmp_path):
     result = train("agent.ppo.lrr=0.1", f"hydra.run.dir={tmp_path}")
     assert result.returncode != 0
@@ -322,6 +349,7 @@ def test_a_misspelt_override_fails_in_one_line_without_traceback(tmp_path):
     assert "agent.ppo.lrr" in result.stderr
 
 
+@pytest.mark.slow
 def test_zero_physics_threads_fails_in_one_line_naming_the_key(tmp_path):
     result = train("collector.physics_threads=0", "collector.workers=1", f"hydra.run.dir={tmp_path}")
     assert result.returncode != 0
@@ -356,6 +384,7 @@ def test_resume_auto_starts_a_new_run_then_continues_its_checkpoint(tmp_path):
         trainer.close()
 
 
+@pytest.mark.slow
 def test_resume_with_a_torn_checkpoint_names_the_file(tmp_path):
     checkpoint = tmp_path / "checkpoints" / "last.pt"
     checkpoint.parent.mkdir(parents=True)
@@ -477,7 +506,7 @@ def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
 
 
 def test_a_resumed_runs_collector_processes_draw_new_episodes_and_a_new_run_keeps_its_seeds():
-    from dexvip.train import collector_env_factories
+    from dexvip.training.collectors import collector_env_factories
 
     cfg = compose_config("experiment=smoke", "collector.workers=3", "collector.worlds_per_worker=4", "seed=7")
 

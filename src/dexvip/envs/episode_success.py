@@ -1,7 +1,7 @@
 """Which training episodes succeed, as the env's steps arrive: the state a success-driven curriculum keeps.
 
-An episode succeeds as training success counts it (``dexvip.episodes``): ``grasped`` at each of its last
-``window`` steps. The transforms that follow training success step by step (the noise ramp of
+An episode succeeds as training success counts it (``dexvip.sim.grasp_success``): ``grasped`` at each of its
+last ``window`` steps. The transforms that follow training success step by step (the noise ramp of
 ``noise_schedule=success_every_object_deadline``, the object sampling of ``object_sampling=balanced``) each
 keep one of these.
 """
@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
+
+from dexvip.sim.grasp_success import succeeded
 
 
 class GraspedRuns:
@@ -35,9 +37,10 @@ class GraspedRuns:
         steps = self._steps if self._steps is not None else torch.zeros(grasped.shape, dtype=torch.long)
         steps = torch.where(grasped, steps + 1, 0)
         done = next_tensordict.get("done").reshape(-1)
-        succeeded = steps[done] >= self.window
+        # The env's ``grasped`` is False from a divergence on, so a run counts valid grasps only.
+        success = succeeded(steps[done], self.window)
         self._steps = torch.where(done, 0, steps)
-        return done, succeeded
+        return done, success
 
 
 def update_success_rates(rates: torch.Tensor, indices: list[int], succeeded: list[bool], horizon: int) -> None:

@@ -8,11 +8,12 @@ import numpy as np
 import torch
 from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, TransformedEnv
 
-from dexvip.config import CriticInputs
+from dexvip.config import CriticInputs, EnvBackend
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
 from dexvip.envs.normalization import BatchVecNorm
 from dexvip.envs.object_sampling import make_object_sampler
+from dexvip.errors import UserError
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.objects.library import stands_for
 from dexvip.sim.world import choice_name, load_assets, make_world
@@ -52,6 +53,9 @@ def affordance_predictor(obs_cfg):
     return predictor_from_file(resolve_in_repo(obs_cfg.affordance_model))
 
 
+ENV_BACKENDS = tuple(backend.value for backend in EnvBackend)
+
+
 def make_base_env(
     cfg,
     worlds: int,
@@ -59,14 +63,43 @@ def make_base_env(
     object_scale: float = 1.0,
     object_mass: float | None = None,
     physics_threads: int = 1,
-) -> GraspEnv:
-    """One ``GraspEnv`` of ``worlds`` worlds (no transforms) in this process, their physics stepped on
-    ``physics_threads`` threads."""
+):
+    """One env of ``worlds`` worlds (no transforms) in this process, of the simulator ``env.backend``: a
+    ``GraspEnv`` (composer, its physics stepped on ``physics_threads`` threads) or an ``MJWarpGraspEnv``."""
+    backend = choice_name(cfg.env.get("backend", "composer"))
+    if backend not in ENV_BACKENDS:
+        raise UserError(f"env.backend={backend}: expected one of {', '.join(ENV_BACKENDS)}")
+    if backend == EnvBackend.mjwarp.value:
+        return make_mjwarp_env(cfg, worlds, seed, object_scale, object_mass)
     torch.set_num_threads(1)
     assets = load_assets(cfg.objects, object_scale)
     predictor = affordance_predictor(cfg.obs)
     composer_envs = [make_world(cfg.env, cfg.obs, assets, None, object_mass, predictor) for _ in range(worlds)]
     env = GraspEnv(composer_envs, make_reward(cfg, [a.name for a in assets]), physics_threads=physics_threads)
+    if seed is not None:
+        env.set_seed(seed)
+    return env
+
+
+def make_mjwarp_env(cfg, worlds: int, seed: int | None = None, object_scale: float = 1.0,
+                    object_mass: float | None = None):
+    """One ``MJWarpGraspEnv`` of ``worlds`` worlds on ``env.mjwarp.device``: the composer world of ``cfg`` on
+    MuJoCo Warp (``dexvip.sim.warp_world``)."""
+    if cfg.env.physics.noslip_iterations != 0:
+        raise UserError(f"env.physics.noslip_iterations={cfg.env.physics.noslip_iterations}: env.backend=mjwarp has "
+                        "no noslip solver, set it to 0")
+    if cfg.obs.visual:
+        raise UserError(f"obs={cfg.obs.name}: env.backend=mjwarp has state observations only (obs=state)")
+    try:
+        from dexvip.envs.mjwarp_env import MJWarpGraspEnv
+        from dexvip.sim.warp_world import WarpSizes
+    except ImportError as error:
+        raise UserError(f"env.backend=mjwarp needs MuJoCo Warp ({error.name} is missing): pip install -e '.[gpu]'") from None
+    assets = load_assets(cfg.objects, object_scale)
+    composer_env = make_world(cfg.env, cfg.obs, assets, None, object_mass)
+    warp = cfg.env.mjwarp
+    env = MJWarpGraspEnv(composer_env, worlds, make_reward(cfg, [a.name for a in assets]), warp.device,
+                         WarpSizes(warp.contacts_per_world, warp.constraints_per_world))
     if seed is not None:
         env.set_seed(seed)
     return env

@@ -43,6 +43,40 @@ def _state_is_finite(observation: dict) -> bool:
     return math.isfinite(sum(observation[key].sum() for key in STATE_KEYS))
 
 
+def grasp_specs(n: int, n_objects: int, term_names: Sequence[str], image_size: int | None):
+    """The specs of a grasping env of ``n`` worlds (every backend's): observation, action, reward and done.
+    ``image_size`` (pixels) adds the visual observations; None: state observations only."""
+    observation = {
+        "joint_pos": Unbounded((n, 30), dtype=torch.float32),
+        "joint_vel": Unbounded((n, 30), dtype=torch.float32),
+        "touch": Bounded(0.0, 1.0, (n, 21), dtype=torch.float32),
+        "hand_points": Unbounded((n, 10, 3), dtype=torch.float32),
+        "aff_points": Unbounded((n, 20, 3), dtype=torch.float32),
+        "hand_aff_dist": Unbounded((n, 200), dtype=torch.float32),
+        "ctrl_target": Unbounded((n, 30), dtype=torch.float32),
+        "touch_fraction": Bounded(0.0, 1.0, (n, 1), dtype=torch.float32),
+        "object_index": Categorical(n_objects, shape=(n, 1), dtype=torch.int64),
+        "episode_yaw_rad": Unbounded((n, 1), dtype=torch.float32),
+        "reward_terms": Composite(
+            {name: Unbounded((n, 1), dtype=torch.float32) for name in term_names}, shape=(n,)
+        ),
+        **{key: Binary(n=1, shape=(n, 1), dtype=torch.bool) for key in FLAG_KEYS},
+    }
+    if image_size is not None:
+        size = (image_size, image_size)
+        observation["rgb"] = Bounded(0, 255, (n, 3, *size), dtype=torch.uint8)
+        observation["depth"] = Unbounded((n, 1, *size), dtype=torch.float32)
+        observation["aff_map"] = Bounded(0.0, 1.0, (n, 1, *size), dtype=torch.float32)
+    done = Composite(
+        done=Categorical(2, shape=(n, 1), dtype=torch.bool),
+        terminated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+        truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
+        shape=(n,),
+    )
+    return (Composite(observation, shape=(n,)), Bounded(-1.0, 1.0, (n, 30), dtype=torch.float32),
+            Unbounded((n, 1), dtype=torch.float32), done)
+
+
 class GraspEnv(EnvBase):
     """TorchRL view of ``N`` ``dexvip.sim.environment.GraspEnvironment`` worlds (batch size ``[N]``).
 
@@ -69,36 +103,9 @@ class GraspEnv(EnvBase):
         self._visual = task.config.visual
         self._n_objects = len(task.objects.names)
         self._term_names = reward_fn.term_names
-        n, size = len(self._envs), task.config.image_size
-        observation = {
-            "joint_pos": Unbounded((n, 30), dtype=torch.float32),
-            "joint_vel": Unbounded((n, 30), dtype=torch.float32),
-            "touch": Bounded(0.0, 1.0, (n, 21), dtype=torch.float32),
-            "hand_points": Unbounded((n, 10, 3), dtype=torch.float32),
-            "aff_points": Unbounded((n, 20, 3), dtype=torch.float32),
-            "hand_aff_dist": Unbounded((n, 200), dtype=torch.float32),
-            "ctrl_target": Unbounded((n, 30), dtype=torch.float32),
-            "touch_fraction": Bounded(0.0, 1.0, (n, 1), dtype=torch.float32),
-            "object_index": Categorical(self._n_objects, shape=(n, 1), dtype=torch.int64),
-            "episode_yaw_rad": Unbounded((n, 1), dtype=torch.float32),
-            "reward_terms": Composite(
-                {name: Unbounded((n, 1), dtype=torch.float32) for name in self._term_names}, shape=(n,)
-            ),
-            **{key: Binary(n=1, shape=(n, 1), dtype=torch.bool) for key in FLAG_KEYS},
-        }
-        if self._visual:
-            observation["rgb"] = Bounded(0, 255, (n, 3, size, size), dtype=torch.uint8)
-            observation["depth"] = Unbounded((n, 1, size, size), dtype=torch.float32)
-            observation["aff_map"] = Bounded(0.0, 1.0, (n, 1, size, size), dtype=torch.float32)
-        self.observation_spec = Composite(observation, shape=(n,))
-        self.action_spec = Bounded(-1.0, 1.0, (n, 30), dtype=torch.float32)
-        self.reward_spec = Unbounded((n, 1), dtype=torch.float32)
-        self.full_done_spec = Composite(
-            done=Categorical(2, shape=(n, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(n, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
-            shape=(n,),
-        )
+        n = len(self._envs)
+        specs = grasp_specs(n, self._n_objects, self._term_names, task.config.image_size if self._visual else None)
+        self.observation_spec, self.action_spec, self.reward_spec, self.full_done_spec = specs
         self._observations: list[dict] = [e.task.task_observables for e in self._envs]
         self._last: list[dict | None] = [None] * n
         self._last_terms = np.zeros((n, len(self._term_names)), np.float32)

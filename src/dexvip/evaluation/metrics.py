@@ -5,7 +5,7 @@ action (0-based), so the grasp phase is steps ``0 .. episode_steps - 1`` and the
 
 - **Success**: the object is grasped (hand–object contact, no object–table contact: the task's ``grasped``
   flag) at every one of the last ``success_window`` steps of the grasp phase (steps 150–199 of 200 with the
-  paper's 50), and the physics did not diverge during the grasp phase.
+  paper's 50), and the physics did not diverge during the grasp phase (``dexvip.sim.grasp_success``).
 - **Stability**: after the grasp phase, a force of ``perturbation_force`` N pushes the object's centre of mass
   along +x, -x, +y, -y, +z, -z (world frame) in turn, ``perturbation_steps`` steps each, while the policy keeps
   acting. A grasp is stable if it is a success and the object stays grasped at every perturbation step without
@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 import torch
+
+from dexvip.sim.grasp_success import grasp_success, valid_grasp
 
 METRICS = ("success", "stability", "functionality", "posture")
 SUMMARY_KEYS = (*METRICS, "lift_rate", "episode_reward")
@@ -124,18 +126,12 @@ class EpisodeResult:
     grasped_steps: int  # grasp-phase steps with the object grasped
 
 
-def valid_grasp(grasped: np.ndarray, diverged: np.ndarray) -> np.ndarray:
-    """``grasped`` with every step from the first divergence on set to False."""
-    return np.asarray(grasped, bool) & ~np.logical_or.accumulate(np.asarray(diverged, bool))
-
-
 def is_success(grasped: np.ndarray, diverged: np.ndarray, protocol: Protocol) -> bool:
     """Grasped at each of the last ``success_window`` grasp-phase steps, no divergence in the grasp phase."""
     end = protocol.episode_steps
     if len(grasped) < end:
         return False
-    held = valid_grasp(grasped[:end], diverged[:end])
-    return bool(held[end - protocol.success_window :].all())
+    return grasp_success(grasped[:end], diverged[:end], protocol.success_window)
 
 
 def is_stable(grasped: np.ndarray, diverged: np.ndarray, protocol: Protocol) -> bool | None:

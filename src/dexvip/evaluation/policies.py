@@ -17,8 +17,8 @@ from tensordict import TensorDictBase
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from dexvip.checkpoint import CheckpointError, check_compatible, load_checkpoint, mismatch_text
 from dexvip.evaluation.worlds import observation_stats
+from dexvip.training.checkpoint import CheckpointError, check_compatible, load_checkpoint, mismatch_text
 
 
 class ActorPolicy:

@@ -1,5 +1,5 @@
 """The evaluation protocol and its episodes (Sec. 4, Supp. E.2; constants in ``conf/eval``, metric definitions
-in :mod:`dexvip.metrics`): ``episodes_per_object`` episodes per object at yaws evenly spaced over [0°, 180°]
+in :mod:`dexvip.evaluation.metrics`): ``episodes_per_object`` episodes per object at yaws evenly spaced over [0°, 180°]
 (both ends included). Each episode is the training episode (``env.episode_steps`` steps, on which Success,
 Functionality, Posture, lift and reward are measured) followed by the stability test: ``perturbation_force`` N
 on the object along ±x, ±y, ±z in turn, ``perturbation_steps`` steps each, while the policy keeps acting. Bad
@@ -16,7 +16,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from dexvip.errors import UserError
-from dexvip.metrics import Protocol
+from dexvip.evaluation.metrics import Protocol
 
 
 class EvaluationError(UserError):

@@ -8,11 +8,11 @@ from __future__ import annotations
 import dataclasses
 
 from dexvip.evaluation.config import EvaluateConfig
+from dexvip.evaluation.metrics import Protocol
 from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import EvaluationError, episode_schedule
 from dexvip.evaluation.rollout import evaluate_episodes
 from dexvip.evaluation.worlds import WorldSettings
-from dexvip.metrics import Protocol
 
 
 def evaluate_robustness(

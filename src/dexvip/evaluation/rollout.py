@@ -1,6 +1,6 @@
 """Running and scoring the evaluation's episodes: batches of episodes, one per world, stepped together (one TorchRL
 step for all worlds) through the grasp phase and the stability test, with the simulator's ground truth recorded
-for the metrics of :mod:`dexvip.metrics` and, if asked, video frames; in this process or spread over ``workers``
+for the metrics of :mod:`dexvip.evaluation.metrics` and, if asked, video frames; in this process or spread over ``workers``
 processes. Each batch of episodes is seeded from (``seed``, batch index), so results do not depend on
 ``workers``.
 """
@@ -21,10 +21,7 @@ from omegaconf import OmegaConf
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import step_mdp
 
-from dexvip.evaluation.posture import PostureJudge
-from dexvip.evaluation.protocol import EpisodeSpec, EvaluationError
-from dexvip.evaluation.worlds import WorldSettings, build_env
-from dexvip.metrics import (
+from dexvip.evaluation.metrics import (
     DIRECTION_NAMES,
     EpisodeResult,
     EpisodeTrace,
@@ -33,7 +30,10 @@ from dexvip.metrics import (
     summarize,
     summarize_by_object,
 )
-from dexvip.seeds import EVALUATION_SEED_OFFSET, derived_seed
+from dexvip.evaluation.posture import PostureJudge
+from dexvip.evaluation.protocol import EpisodeSpec, EvaluationError
+from dexvip.evaluation.worlds import WorldSettings, build_env
+from dexvip.training.seeds import EVALUATION_SEED_OFFSET, derived_seed
 from dexvip.warning_filters import ignore_unavoidable_warnings
 
 
@@ -57,7 +57,7 @@ def run_batch(
     video_dir: Path | None = None,
 ) -> list[EpisodeRecord]:
     """Run ``specs`` (at most one per world) to the end of the perturbation phase and score them."""
-    from dexvip.video import render_frame, write_mp4
+    from dexvip.evaluation.video import render_frame, write_mp4
 
     base = env.base_env
     worlds = base.composer_envs

@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dexvip import paths
 from dexvip.evaluation.config import EvaluateConfig, PolicyAction
+from dexvip.evaluation.metrics import aggregate_summaries
 from dexvip.evaluation.policies import ActorPolicy, load_policy
 from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import EvaluationError, episode_schedule, evaluation_protocol, run_object_names
@@ -24,7 +25,6 @@ from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
 from dexvip.evaluation.tables import format_robustness, format_sweep, report_evaluation, summary_line
 from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats
 from dexvip.evaluation.writers import json_safe, write_evaluation, write_robustness
-from dexvip.metrics import aggregate_summaries
 from dexvip.validation import check_protocol
 
 
@@ -85,7 +85,7 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
 def _video_settings(video_cfg: Any):
     if not video_cfg.episodes_per_object:
         return None
-    from dexvip.video import VideoSettings
+    from dexvip.evaluation.video import VideoSettings
 
     try:
         return VideoSettings(int(video_cfg.height), int(video_cfg.width), int(video_cfg.fps), int(video_cfg.every))

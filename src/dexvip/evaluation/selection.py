@@ -10,13 +10,13 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from dexvip.checkpoint import kept_snapshots
 from dexvip.evaluation.policies import load_policy
 from dexvip.evaluation.posture import PostureJudge
 from dexvip.evaluation.protocol import episode_schedule, evaluation_protocol, run_object_names
 from dexvip.evaluation.rollout import evaluate_episodes
 from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config
-from dexvip.seeds import derived_seed
+from dexvip.training.checkpoint import kept_snapshots
+from dexvip.training.seeds import derived_seed
 
 # Offsets the validation episodes' seeds from the test episodes' (the same run seed seeds both).
 SELECTION_SEED_OFFSET = 54_321

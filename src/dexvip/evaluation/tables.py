@@ -8,8 +8,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from dexvip.evaluation.metrics import METRICS
 from dexvip.evaluation.rollout import Evaluation
-from dexvip.metrics import METRICS
 
 
 def _number(value: float, width: int, digits: int = 1) -> str:
@@ -59,7 +59,7 @@ def format_robustness(grid: dict) -> str:
 
 def format_sweep(aggregate: dict, runs: int, episodes: int) -> str:
     """Each metric's mean ± std over the ``runs`` runs of a sweep (``aggregate``:
-    :func:`dexvip.metrics.aggregate_summaries` of their overall metrics), ``episodes`` in all."""
+    :func:`dexvip.evaluation.metrics.aggregate_summaries` of their overall metrics), ``episodes`` in all."""
     lines = [f"over {runs} runs ({episodes} episodes):"]
     lines += [f"  {key:<15} {_number(value['mean'], 8, 2)} ± {_number(value['std'], 0, 2)}  (runs {value['runs']})"
               for key, value in aggregate.items()]

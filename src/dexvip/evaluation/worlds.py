@@ -14,9 +14,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from torchrl.envs import TransformedEnv, VecNormV2
 
-from dexvip.checkpoint import CheckpointError
 from dexvip.envs.normalization import normaliser_prefix
-from dexvip.metrics import Protocol
+from dexvip.evaluation.metrics import Protocol
+from dexvip.training.checkpoint import CheckpointError
 
 
 def observation_stats(transform_state: dict) -> dict | None:

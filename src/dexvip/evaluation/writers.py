@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dexvip.evaluation.metrics import METRICS
 from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
-from dexvip.metrics import METRICS
 
 RESULTS_NAME = "results.json"
 EPISODES_NAME = "episodes.csv"

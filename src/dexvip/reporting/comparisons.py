@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from dexvip.metrics import METRICS, paired_difference
+from dexvip.evaluation.metrics import METRICS, paired_difference
 from dexvip.reporting.runs import RunData, episode_value, evaluated
 
 BASELINE = "graff"  # the method the summary line and the questions compare the reference with

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from dexvip import paths
-from dexvip.metrics import METRICS
+from dexvip.evaluation.metrics import METRICS
 from dexvip.reporting.formatting import METRIC_TITLES, fmt, seeds_text
 from dexvip.reporting.runs import RunData, evaluated, group_summary, robustness_grid
 

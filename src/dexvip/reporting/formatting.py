@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from dexvip.metrics import mean_std
+from dexvip.evaluation.metrics import mean_std
 
 METRIC_TITLES = {"success": "Success", "stability": "Stability", "functionality": "Functionality", "posture": "Posture"}
 

@@ -6,7 +6,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from dexvip.metrics import METRICS
+from dexvip.evaluation.metrics import METRICS
 from dexvip.reporting.formatting import METRIC_TITLES, fmt
 from dexvip.reporting.runs import ReportError, RunData, evaluated, read_json
 

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from dexvip.metrics import mean_std
+from dexvip.evaluation.metrics import mean_std
 from dexvip.reporting.comparisons import BASELINE, compare_groups, find_row, probability_text
 from dexvip.reporting.formatting import fmt, frames_text, mean_std_text, seeds_text
 from dexvip.reporting.runs import RunData, episode_value, evaluated

@@ -15,8 +15,8 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from dexvip.errors import UserError
-from dexvip.logs import read_metrics
-from dexvip.metrics import aggregate_summaries
+from dexvip.evaluation.metrics import aggregate_summaries
+from dexvip.training.records import read_metrics
 
 EPISODE_COLUMNS = {"success": "success", "stability": "stable", "functionality": "functional", "posture": "posture"}
 

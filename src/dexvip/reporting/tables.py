@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from dexvip.metrics import METRICS, bootstrap_interval
+from dexvip.evaluation.metrics import METRICS, bootstrap_interval
 from dexvip.reporting.formatting import METRIC_TITLES, fmt, mean_std_text, seeds_text
 from dexvip.reporting.runs import RunData, episode_values, evaluated, group_summary
 

@@ -3,6 +3,10 @@
 Each term reads the task's per-step quantities (``dexvip.sim.task.StepQuantities``, world frame, metres,
 radians) and returns an unweighted value; ``RewardFunction`` weights and sums them. The entropy bonus of
 Eq. 1 is PPO's entropy coefficient (``agent.ppo.entropy_coeff``), not a term here.
+
+Each term's ``batched`` is the same rule over the quantities of ``N`` worlds at once (``dexvip.sim.batch``,
+torch tensors on any device), for a batched simulator (``env.backend=mjwarp``); tests hold the two forms
+equal on the oracle's trajectories.
 """
 
 from __future__ import annotations
@@ -11,9 +15,11 @@ import dataclasses
 from collections.abc import Callable, Mapping
 
 import numpy as np
+import torch
 from scipy.spatial.distance import cdist
 
 from dexvip.sim import adroit_model
+from dexvip.sim.batch import BatchQuantities
 from dexvip.sim.task import StepQuantities
 
 # The Adroit hand's joints by level of the kinematic tree, for R_pose's hierarchical weights (Supp. B).
@@ -43,6 +49,14 @@ def chamfer_from_distances(distances: np.ndarray, cap: float | None = None) -> f
     return float(np.dot(nearest, nearest))
 
 
+def batched_chamfer_from_distances(distances: torch.Tensor, cap: float | None = None) -> torch.Tensor:
+    """``chamfer_from_distances`` of ``N`` pairs of point sets: (N, M, K) distances (m) in, (N,) out (m^2)."""
+    nearest = torch.cat([distances.amin(dim=2), distances.amin(dim=1)], dim=1)
+    if cap is not None:
+        nearest = nearest.clamp(max=cap)
+    return (nearest * nearest).sum(dim=1)
+
+
 @dataclasses.dataclass(frozen=True)
 class SuccessReward:
     """R_succ: +1 per step with hand–object contact and no object–table contact."""
@@ -51,6 +65,9 @@ class SuccessReward:
 
     def __call__(self, q: StepQuantities) -> float:
         return 1.0 if q.grasped else 0.0
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        return q.grasped.to(q.touch_fraction.dtype)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +95,11 @@ class AffordanceReward:
         value = 0.0 if distance < self.threshold else -distance
         return value * self.grasped_scale if q.grasped else value
 
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        distance = batched_chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
+        value = torch.where(distance < self.threshold, 0.0, -distance)
+        return torch.where(q.grasped, value * self.grasped_scale, value)
+
 
 @dataclasses.dataclass(frozen=True)
 class TouchReward:
@@ -90,6 +112,9 @@ class TouchReward:
     def __call__(self, q: StepQuantities) -> float:
         return 1.0 if q.touch_fraction >= self.fraction else 0.0
 
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        return (q.touch_fraction >= self.fraction).to(q.touch_fraction.dtype)
+
 
 @dataclasses.dataclass(frozen=True)
 class ComReward:
@@ -100,6 +125,9 @@ class ComReward:
 
     def __call__(self, q: StepQuantities) -> float:
         return -float(np.linalg.norm(q.hand_points - q.object_com, axis=1).mean())
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        return -torch.linalg.vector_norm(q.hand_points - q.object_com[:, None], dim=2).mean(dim=1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,6 +148,9 @@ class LiftReward:
         if not q.grasped:
             return 0.0
         return min(max(q.object_lift / self.height, 0.0), 1.0)
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        return torch.where(q.grasped, (q.object_lift / self.height).clamp(0.0, 1.0), 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,6 +174,10 @@ class TablePenalty:
             return 0.0
         return -1.0 if q.hand_table_contact else 0.0
 
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        charged = q.hand_table_contact & q.grasped if self.while_grasped else q.hand_table_contact
+        return -charged.to(q.touch_fraction.dtype)
+
 
 @dataclasses.dataclass(frozen=True)
 class ReachReward:
@@ -162,6 +197,10 @@ class ReachReward:
     def __call__(self, q: StepQuantities) -> float:
         distance = float(np.linalg.norm(q.hand_points.mean(axis=0) - q.object_com))
         return -max(distance - self.radius, 0.0)
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        distance = torch.linalg.vector_norm(q.hand_points.mean(dim=1) - q.object_com, dim=1)
+        return -(distance - self.radius).clamp(min=0.0)
 
 
 class PoseReward:
@@ -190,15 +229,28 @@ class PoseReward:
 
     def error(self, joint_pos: np.ndarray, object_name: str) -> float:
         """The weighted mean absolute error (rad) of ``joint_pos`` (30,) against the object's target."""
+        return float(self._weights @ np.abs(joint_pos[self._joint_ids] - self._target_of(object_name)))
+
+    def _target_of(self, object_name: str) -> np.ndarray:
+        """The object's target angles (rad) of the weighted joints."""
         target = self._targets.get(object_name)
         if target is None:
             target = self._targets[object_name] = np.asarray(self._target_pose(object_name), float)[self._joint_ids]
-        return float(self._weights @ np.abs(joint_pos[self._joint_ids] - target))
+        return target
 
     def __call__(self, q: StepQuantities) -> float:
         if q.touch_fraction < self._fraction:
             return 0.0
         return -self.error(q.joint_pos, q.object_name)
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        names = q.object_names
+        targets = torch.as_tensor(np.stack([self._target_of(name) for name in names]), dtype=q.joint_pos.dtype,
+                                  device=q.joint_pos.device)
+        ids = torch.as_tensor(self._joint_ids, device=q.joint_pos.device)
+        weights = torch.as_tensor(self._weights, dtype=q.joint_pos.dtype, device=q.joint_pos.device)
+        error = (q.joint_pos[:, ids] - targets[q.object_index]).abs() @ weights
+        return torch.where(q.touch_fraction < self._fraction, 0.0, -error)
 
 
 class RewardFunction:
@@ -215,3 +267,11 @@ class RewardFunction:
         values = {term.name: term(q) for _, term in self._terms}
         total = sum(w * values[term.name] for w, term in self._terms)
         return float(total), values
+
+    def batched(self, q: BatchQuantities) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The total and every term's unweighted value in each of ``N`` worlds ((N,) tensors)."""
+        values = {term.name: term.batched(q) for _, term in self._terms}
+        total = torch.zeros_like(q.touch_fraction)
+        for w, term in self._terms:
+            total = total + w * values[term.name]
+        return total, values

@@ -1,6 +1,6 @@
 """A scripted grasp: reach the affordance region, close the hand, lift.
 
-It proves each object graspable in this world (``python -m dexvip.sim.oracle``) and will record the
+It proves each object graspable in this world (``python -m dexvip.evaluation.oracle_lift``) and records the
 demonstrations of the DAPG baseline, so it is a policy: ``OraclePolicy(task, params)(physics) -> action``.
 
 How it works. At the first step of an episode it plans from the object's geometry only (world frame; no rule
@@ -44,8 +44,8 @@ wrap pitch, the region with the wanted heading turned either way, and the region
 oracle reads the simulator anyway (it is privileged by design: a proof of graspability and a demonstrator),
 so using the world as its own model is within its role; a policy never does this.
 
-``python -m dexvip.sim.oracle`` runs it on an object set over evenly spaced yaws and prints per-object lift
-rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
+``python -m dexvip.evaluation.oracle_lift`` runs it on an object set over evenly spaced yaws and prints
+per-object lift rates (config ``conf/oracle.yaml``, Hydra overrides on the command line, e.g. ``objects=quick yaws=4``).
 """
 
 from __future__ import annotations
@@ -58,7 +58,6 @@ import mujoco
 import numpy as np
 from omegaconf import OmegaConf
 
-from dexvip import config
 from dexvip.sim import adroit_model
 from dexvip.sim.environment import legacy_substeps
 
@@ -586,11 +585,11 @@ class OraclePolicy:
         return np.concatenate([arm, hand])
 
 
-# ----- command line ------------------------------------------------------------------------------------------
+# ----- episodes ----------------------------------------------------------------------------------------------
 
 
 @dataclasses.dataclass
-class EpisodeResult:
+class OracleEpisode:
     """One oracle episode: ``lifted`` at the final step, and how many steps the object was lifted."""
 
     object_name: str
@@ -601,7 +600,7 @@ class EpisodeResult:
     plan: GraspPlan
 
 
-def run_episode(env, oracle: OraclePolicy, object_index: int, yaw: float) -> EpisodeResult:
+def run_episode(env, oracle: OraclePolicy, object_index: int, yaw: float) -> OracleEpisode:
     """Run one episode of the composer ``env`` with the oracle on object ``object_index`` at ``yaw`` (rad)."""
     env.task.select_next_episode(object_index, yaw)
     timestep = env.reset()
@@ -610,12 +609,12 @@ def run_episode(env, oracle: OraclePolicy, object_index: int, yaw: float) -> Epi
         timestep = env.step(oracle(env.physics))
         lifted_steps += env.task.quantities.lifted
     q = env.task.quantities
-    return EpisodeResult(q.object_name, yaw, q.lifted, lifted_steps, float(q.object_com[2]), oracle.plan)
+    return OracleEpisode(q.object_name, yaw, q.lifted, lifted_steps, float(q.object_com[2]), oracle.plan)
 
 
 def evaluate(env, oracle: OraclePolicy, yaws: int, names: Sequence[str] | None = None, report=print):
     """Per-object results over ``yaws`` evenly spaced yaws in [0, 180) degrees for each object of the world's set."""
-    results: dict[str, list[EpisodeResult]] = {}
+    results: dict[str, list[OracleEpisode]] = {}
     for index, name in enumerate(env.task.objects.names):
         if names is not None and name not in names:
             continue
@@ -629,53 +628,7 @@ def evaluate(env, oracle: OraclePolicy, yaws: int, names: Sequence[str] | None =
     return results
 
 
-def summary_line(results: dict[str, list[EpisodeResult]]) -> str:
+def summary_line(results: dict[str, list[OracleEpisode]]) -> str:
     lifted = sum(any(r.lifted for r in runs) for runs in results.values())
     n = len(results)
     return f"oracle lift success: {100.0 * lifted / n:.1f}% ({lifted}/{n} objects lifted at least once)"
-
-
-@dataclasses.dataclass
-class OracleRunConfig:
-    """Schema of ``conf/oracle.yaml``: the world (env, obs, objects groups), the oracle's parameters, the
-    number of evenly spaced yaws in [0, 180) degrees per object, and the world's seed."""
-
-    env: config.EnvConfig = dataclasses.field(default_factory=config.EnvConfig)
-    obs: config.ObsConfig = dataclasses.field(default_factory=config.ObsConfig)
-    objects: config.ObjectsConfig = dataclasses.field(default_factory=config.ObjectsConfig)
-    oracle: OracleParams = dataclasses.field(default_factory=OracleParams)
-    yaws: int = 10
-    seed: int = 0
-
-
-def run(cfg) -> dict[str, list[EpisodeResult]]:
-    """Evaluate the oracle on ``cfg.objects`` (an ``OracleRunConfig``) and print per-object rates, then the summary."""
-    from dexvip.sim.world import load_assets, make_world
-    from dexvip.validation import check_oracle_config
-
-    check_oracle_config(cfg)
-    params = OracleParams.from_config(cfg.oracle)
-    env = make_world(cfg.env, cfg.obs, load_assets(cfg.objects), seed=cfg.seed)
-    results = evaluate(env, OraclePolicy(env.task, params), cfg.yaws)
-    print(summary_line(results))
-    return results
-
-
-SCHEMAS = {"oracle_schema": OracleRunConfig}
-
-
-def register_configs() -> None:
-    """Register the schema of ``conf/oracle.yaml`` (``defaults: [oracle_schema, ...]``)."""
-    from dexvip.cli import register_schemas
-
-    register_schemas(SCHEMAS)
-
-
-def main() -> None:
-    from dexvip.cli import run_hydra
-
-    run_hydra("oracle", run, SCHEMAS)
-
-
-if __name__ == "__main__":
-    main()

@@ -155,6 +155,7 @@ def test_committed_assets_match_generator(tmp_path):
 
 
 @pytest.mark.skipif(not _avx512_features(), reason="this CPU has no AVX-512 kernels to switch off")
+@pytest.mark.slow
 def test_generator_is_the_same_without_avx512_kernels(tmp_path):
     """numpy's AVX-512 float64 cos/sin/pow differ from the C library's in the last bit, enough to change a hull's
     triangulation (5 of the 27 objects, before the shapes used the C library's): the output must not depend on it."""
