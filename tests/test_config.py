@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import pytest
 
 from dexvip import paths
@@ -161,3 +163,17 @@ def test_paper_cpu_is_the_paper_with_only_the_scale_changed():
     assert changed - scale and all(key.startswith("objects.") for key in changed - scale), sorted(changed)
     assert paper_cpu["objects.set"] == "quick" and paper_cpu["collector.total_frames"] == 1_800_000
     assert paper_cpu["obs.name"] == paper["obs.name"] and paper_cpu["shaping.name"] == paper["shaping.name"]
+
+
+@pytest.mark.parametrize("argv", [["seed=1", "--cfg", "job"], ["--cfg", "job", "seed=1"], ["--info"], ["-m", "seed=0,1"], []])
+def test_an_added_override_joins_the_command_lines_own(monkeypatch, argv):
+    from hydra._internal.utils import get_args_parser
+
+    from dexvip.cli import add_override
+
+    monkeypatch.setattr(sys, "argv", ["train.py", *argv])
+    add_override("+x=1")
+    parsed = get_args_parser().parse_args(sys.argv[1:])
+    given = get_args_parser().parse_args(argv)
+    assert parsed.overrides == ["+x=1", *given.overrides]
+    assert (parsed.cfg, parsed.info, parsed.multirun) == (given.cfg, given.info, given.multirun)

@@ -41,6 +41,17 @@ def prepare_argv() -> None:
     sys.argv[1:] = expand_ranges(sys.argv[1:])
 
 
+def add_override(override: str) -> None:
+    """Put ``override`` into ``sys.argv`` beside the command line's own overrides: Hydra's parser takes them as
+    one run of positional arguments, so one appended after a flag (``seed=1 --cfg job``) would be rejected, and
+    one after ``--info`` would be read as its value."""
+    from hydra._internal.utils import get_args_parser
+
+    given, _ = get_args_parser().parse_known_args(sys.argv[1:])
+    at = sys.argv.index(given.overrides[0], 1) if given.overrides else 1
+    sys.argv.insert(at, override)
+
+
 def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None = None) -> None:
     """Run ``task`` as a Hydra app on ``conf/<config_name>.yaml``, with ``schemas`` registered in Hydra's
     ConfigStore first (so the YAML can extend them in its defaults list) and ``seed=a..b`` expanded."""
@@ -51,7 +62,7 @@ def run_hydra(config_name: str, task: Callable, schemas: dict[str, type] | None 
 
     ignore_unavoidable_warnings()
     prepare_argv()
-    sys.argv.append(f"+hydra.callbacks.writable_output_dir._target_={__name__}.WritableOutputDirectory")
+    add_override(f"+hydra.callbacks.writable_output_dir._target_={__name__}.WritableOutputDirectory")
     register_schemas(schemas or {})
     hydra.main(config_path=str(paths.conf_dir()), config_name=config_name, version_base="1.3")(one_line_errors(task))()
 
