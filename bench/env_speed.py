@@ -1,4 +1,4 @@
-"""Speed of the grasping world (issue #2): steps/s against raw MuJoCo and gymnasium-robotics, and vision.
+"""Speed of the grasping world: steps/s against raw MuJoCo and gymnasium-robotics, and vision.
 
 One process, single-threaded. Interleaved blocks of whole episodes, the same uniform random actions in
 [-1, 1]^30 for all, and for the two dexvip rows the same objects and yaws (the trajectory, and so the
