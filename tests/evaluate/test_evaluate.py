@@ -87,6 +87,19 @@ def test_a_checkpoint_from_before_a_learner_setting_existed_is_evaluated(trained
     assert all(torch.equal(a, b) for a, b in zip(policy.actor.state_dict().values(), current.actor.state_dict().values()))
 
 
+def test_a_composer_checkpoint_from_before_the_mjwarp_backend_is_evaluated(trained, tmp_path):
+    """env.mjwarp's memory sizes have no schema default: a composer run trained before they existed is
+    evaluated as it was trained; a missing key that shapes the world still fails (the older-schema tests)."""
+    state = torch.load(trained.checkpoint_path, map_location="cpu", weights_only=False)
+    state["config"]["env"].pop("mjwarp")
+    torch.save(state, older := tmp_path / "older.pt")
+    overall = run(evaluate_config(f"checkpoint={older}", f"out_dir={tmp_path / 'older'}", "episodes_per_object=1",
+                                  "stability=false"))
+    current = run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path / 'current'}",
+                                  "episodes_per_object=1", "stability=false"))
+    assert overall == current
+
+
 @pytest.mark.slow
 def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

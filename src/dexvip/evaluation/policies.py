@@ -71,6 +71,9 @@ class WorldPolicy:
         return tensordict
 
 
+UNREAD_WHEN_MISSING = ("agent.ppo.", "env.mjwarp.")
+
+
 def load_policy(
     checkpoint: str | os.PathLike, obs: str | None = None, sample: bool = False
 ) -> tuple[DictConfig, ActorPolicy, dict, dict]:
@@ -85,9 +88,9 @@ def load_policy(
     try:
         # On the current schema, so fields added since the run was trained take their defaults.
         cfg = OmegaConf.merge(OmegaConf.structured(Config), without_retired_keys(state["config"]))
-        # The learner's settings (agent.ppo) do not change how the policy acts: those added since the run was
-        # trained may stay unset.
-        missing = sorted(key for key in OmegaConf.missing_keys(cfg) if not key.startswith("agent.ppo."))
+        # The learner's settings (agent.ppo) do not change how the policy acts, nor do MJWarp's (env.mjwarp) a
+        # policy trained before that backend existed: those added since the run was trained may stay unset.
+        missing = sorted(key for key in OmegaConf.missing_keys(cfg) if not key.startswith(UNREAD_WHEN_MISSING))
         if missing:
             written = f" ({state['code_version']}; evaluate it there)" if state.get("code_version") else ""
             raise CheckpointError(
