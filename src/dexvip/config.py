@@ -176,6 +176,8 @@ class RewardConfig:
     com: float = 0.0
     lift: float = 0.0
     lift_height: float = 0.1
+    # true: R_lift only while the hand is off the table too (the lift metric's condition), not while grasped.
+    lift_off_table: bool = False
     table: float = 0.0
     # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
     table_while_grasped: bool = False

@@ -1,5 +1,6 @@
 """The reward landscape under the CPU shaping: for every method, on every object of objects=quick, the oracle's
-grasp earns more than hovering, hovering more than fleeing, and the grasp more than a knock-off or a scoop."""
+grasp earns more than hovering, hovering more than fleeing, and the grasp more than a knock-off, a scoop or a
+prop."""
 
 from __future__ import annotations
 
@@ -56,6 +57,8 @@ def test_the_trajectories_are_what_they_are_named(runs):
         scoop = trajectory["scoop"]
         held_on_table = [q for q in scoop if q.grasped and q.hand_table_contact]
         assert len(held_on_table) >= 40 and all(q.object_lift == 0.0 for q in held_on_table), name
+        propped_up = [q for q in trajectory["prop"] if q.grasped and q.hand_table_contact and q.object_lift > 0.02]
+        assert len(propped_up) >= 30 and not any(q.lifted for q in propped_up), name
 
 
 @pytest.mark.parametrize("method", list(METHODS))
@@ -69,3 +72,14 @@ def test_the_check_fails_a_shaping_under_which_leaving_pays_as_much_as_hovering(
     for method in ("noprior", "touch"):
         broken = {name: violations(r) for name, r in _returns([*METHODS[method], "reward.reach=0"], runs).items()}
         assert any("hover <= flee" in found for found in broken.values()), (method, broken)
+
+
+def test_only_the_table_penalty_or_a_lift_paid_off_the_table_tells_a_prop_from_a_lift(runs):
+    """R_lift paid while grasped pays a hand propped on the table as much as a lift: without R_table the prop
+    ties the grasp, and R_lift paid only off the table (reward.lift_off_table) restores the order."""
+    tied = _returns(["method=dexvip", "reward.table=0"], runs)
+    assert all("grasp <= prop" in violations(r) for r in tied.values()), tied
+    mended = _returns(["method=dexvip", "reward.table=0", "reward.lift_off_table=true"], runs)
+    assert all(violations(r) == [] for r in mended.values()), mended
+    for name, r in mended.items():
+        assert r["grasp"] - r["prop"] > 10 * (tied[name]["grasp"] - tied[name]["prop"] + 1), name

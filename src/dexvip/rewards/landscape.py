@@ -1,6 +1,6 @@
 """The reward landscape: what a reward pays for a grasp against the ways a policy fails.
 
-Five trajectories per object, the first three simulated (``dexvip.sim.behaviours``), the last two derived from
+Six trajectories per object, the first three simulated (``dexvip.sim.behaviours``), the last three derived from
 simulated ones where this arm cannot script them (its relative actions move a slide at most 1.6 cm a step, too
 slow to throw a 1 kg object, and the oracle's lift cannot be made to rest the object on fingers lying on the
 table reliably):
@@ -11,10 +11,12 @@ table reliably):
 - ``knock_off``: the hand pushes the object (simulated), and from the step its contact ends the object lies
   1.5 m away beside the table, as the learned policies that knocked it off left it;
 - ``scoop``: the oracle's grasp with the lift undone: from the lift's first step on the object stays at table
-  height, held on fingers that touch the table.
+  height, held on fingers that touch the table;
+- ``prop``: the oracle's grasp with the hand on the table from the lift's first step on while it holds the
+  object up (grasped, not lifted), as two learned main-job policies held it 6-7 cm up.
 
-A reward has no degenerate optimum among them when, on every object, grasp > hover > flee, grasp > knock_off
-and grasp > scoop (``ORDER``).
+A reward has no degenerate optimum among them when, on every object, grasp > hover > flee, grasp > knock_off,
+grasp > scoop and grasp > prop (``ORDER``).
 """
 
 from __future__ import annotations
@@ -29,8 +31,8 @@ from dexvip.sim import behaviours
 from dexvip.sim.oracle import OracleParams, OraclePolicy
 from dexvip.sim.task import StepQuantities
 
-BEHAVIOURS = ("grasp", "hover", "flee", "knock_off", "scoop")
-ORDER = (("grasp", "hover"), ("hover", "flee"), ("grasp", "knock_off"), ("grasp", "scoop"))
+BEHAVIOURS = ("grasp", "hover", "flee", "knock_off", "scoop", "prop")
+ORDER = (("grasp", "hover"), ("hover", "flee"), ("grasp", "knock_off"), ("grasp", "scoop"), ("grasp", "prop"))
 # Where a knocked-off object ends (m, horizontal, from its start): the learned policies' were 1.5-2.8 m away.
 KNOCK_OFF_DISTANCE = 1.5
 
@@ -71,6 +73,15 @@ def scooped(grasp: Sequence[StepQuantities], lift_start: int) -> list[StepQuanti
     return out
 
 
+def propped(grasp: Sequence[StepQuantities], lift_start: int) -> list[StepQuantities]:
+    """``grasp`` with the hand touching the table from step ``lift_start`` on while it holds the object, which
+    rises as in the grasp: grasped, not lifted."""
+    out = list(grasp[:lift_start])
+    for q in grasp[lift_start:]:
+        out.append(dataclasses.replace(q, lifted=False, hand_table_contact=q.grasped or q.hand_table_contact))
+    return out
+
+
 def trajectories(env, params: OracleParams, object_index: int, yaw: float) -> dict[str, list[StepQuantities]]:
     """The five trajectories of ``BEHAVIOURS`` on one object of the composer ``env`` at ``yaw`` (rad)."""
     task = env.task
@@ -83,6 +94,7 @@ def trajectories(env, params: OracleParams, object_index: int, yaw: float) -> di
         "flee": behaviours.record(env, behaviours.flee(task, params), object_index, yaw),
         "knock_off": knocked_off(pushed),
         "scoop": scooped(grasp, lift_start),
+        "prop": propped(grasp, lift_start),
     }
 
 

@@ -139,18 +139,25 @@ class LiftReward:
     R_succ pays the same +1 for an object scooped onto fingers that lie on the table as for one held in the
     air, and a policy finds the scoop first; R_lift grows with the height, so raising the hand pays more
     at every centimetre.
+
+    ``off_table``: only while the hand is off the table too (the lift metric's condition,
+    ``StepQuantities.lifted``). Paid while merely grasped, R_lift pays a hand propped on the table that holds
+    the object 7 cm up 0.7 of its maximum at every step, and R_table's -1 is all that tells it from a lift:
+    two of three main-job seeds learned that prop (results/learning).
     """
 
     height: float
+    off_table: bool = False
     name: str = "lift"
 
     def __call__(self, q: StepQuantities) -> float:
-        if not q.grasped:
+        if not (q.lifted if self.off_table else q.grasped):
             return 0.0
         return min(max(q.object_lift / self.height, 0.0), 1.0)
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
-        return torch.where(q.grasped, (q.object_lift / self.height).clamp(0.0, 1.0), 0.0)
+        paid = q.lifted if self.off_table else q.grasped
+        return torch.where(paid, (q.object_lift / self.height).clamp(0.0, 1.0), 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
