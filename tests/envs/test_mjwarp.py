@@ -130,7 +130,7 @@ def test_reward_terms_and_success_agree_on_the_oracle_episodes(cfg, episodes):
         success = grasp_success(grasped, np.zeros_like(grasped), window)
         assert success == grasp_success(warp_grasped, np.zeros_like(warp_grasped), window), assets[index].name
         lifted_any |= success
-        # The batched rule equals the per-world rule on composer's own quantities.
+        # A batch of composer's own quantities gives every step the value it gets alone.
         batch = BatchQuantities.from_steps(steps, names)
         total, terms = reward.batched(batch)
         for name in reward.term_names:

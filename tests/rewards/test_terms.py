@@ -166,10 +166,10 @@ def test_reward_function_weights_and_reports_terms():
     assert total == pytest.approx(2.5)
 
 
-def test_batched_terms_equal_the_per_world_terms():
-    """Each term's batched form (``env.backend=mjwarp``) gives the per-world form's value in every world of a
-    batch that covers each term's cases: grasped or not, touch below and above the gates, lift heights,
-    table contact, hands near and far."""
+def test_a_batch_gives_every_world_the_values_it_gets_alone():
+    """Both backends call the terms on all their worlds at once: in a batch that covers each term's cases
+    (grasped or not, touch below and above the gates, lift heights, table contact, hands near and far, two
+    objects' target poses), every world gets the value it gets in a batch of its own."""
     terms = [
         (1.0, SuccessReward()), (0.5, AffordanceReward(threshold=0.002, distance_cap=0.3, grasped_scale=3.0)),
         (0.3, TouchReward(0.3)), (0.2, ComReward()), (0.4, LiftReward(0.1)),

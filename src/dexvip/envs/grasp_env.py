@@ -6,8 +6,8 @@ instance steps ``N`` composer worlds in turn and returns one TensorDict of batch
 per-step cost (TensorDict building, transforms, the policy's forward pass) is then paid once for ``N``
 worlds instead of once per world.
 
-It outputs float32 observations, the reward of a ``RewardFunction`` with every term under
-``reward_terms``, and per-step flags (grasped, lifted, touch fraction, object index, divergence).
+It outputs float32 observations, the reward of a ``RewardFunction`` (its batched rule, once over all live
+worlds) with every term under ``reward_terms``, and per-step flags (grasped, lifted, touch fraction, object index, divergence).
 Episodes end by the time limit (``truncated``) or a physics blow-up (NaN/inf, MuJoCo instability, or the
 object forced through the table: ``truncated`` too, flagged ``diverged``, reward 0, a warning naming the
 object), never by ``terminated``: grasping has no terminal state. A blow-up in one world out of thousands
@@ -27,6 +27,7 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from dexvip.rewards import RewardFunction
+from dexvip.sim.batch import BatchQuantities
 from dexvip.sim.environment import WorldStepper
 from dexvip.sim.task import SimulationError
 
@@ -182,7 +183,7 @@ class GraspEnv(EnvBase):
         n = len(self._envs)
         rewards = np.zeros(n, np.float32)
         ended = np.zeros(n, bool)
-        for i, (task, timestep) in enumerate(zip(self._tasks, self._stepper.step(self._envs, actions))):
+        for i, timestep in enumerate(self._stepper.step(self._envs, actions)):
             env = self._envs[i]
             if isinstance(timestep, SimulationError):
                 # The hand drove the object through the table top (the task's check): end this episode only.
@@ -199,12 +200,15 @@ class GraspEnv(EnvBase):
                 if timestep is None or not timestep.last():
                     # Composer does not know the episode is over: its next step must start a new one.
                     env._reset_next_step = True  # noqa: SLF001
-            else:
-                rewards[i], terms = self._reward_fn(task.quantities)
-                self._last_terms[i] = [terms[name] for name in self._term_names]
             self._diverged[i] = diverged
             self._last[i] = observation
             ended[i] = diverged or timestep.last()
+        live = np.flatnonzero(~self._diverged)
+        if len(live):
+            batch = BatchQuantities.from_steps([self._tasks[i].quantities for i in live], self.object_names)
+            total, terms = self._reward_fn.batched(batch)
+            rewards[live] = total.numpy()
+            self._last_terms[live] = torch.stack([terms[name] for name in self._term_names], dim=1).numpy()
         out = self._pack()
         ended_t = torch.from_numpy(ended).unsqueeze(-1)
         out.update(

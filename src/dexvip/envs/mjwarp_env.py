@@ -4,8 +4,9 @@ one device, stepped together.
 Its specs are the composer env's (``dexvip.envs.grasp_env.grasp_specs``): the same observation keys and shapes,
 the same reward terms under ``reward_terms``, the same flags and done/truncation, so transforms, the PPO loop,
 the reward config and the metrics run unchanged on it. Everything per step is one batched torch computation
-over ``wp.to_torch`` views of MJWarp's arrays (``dexvip.sim.warp_world``): observations, the reward terms'
-batched forms (``dexvip.rewards``), the success flags, divergence and resets; no world is stepped alone.
+over ``wp.to_torch`` views of MJWarp's arrays (``dexvip.sim.warp_world``): observations, the reward terms
+(``dexvip.rewards``, the composer backend's own), the success flags, divergence and resets; no world is
+stepped alone.
 
 As the composer env: episodes end by the time limit (``truncated``) or a physics blow-up (``truncated`` and
 ``diverged``, reward 0); each reset draws an object (uniform, or by ``set_object_weights``) and a yaw in

@@ -1,12 +1,10 @@
 """Reward terms of DexVIP and its baselines (paper Eq. 1, Sec. 4, Supp. B).
 
-Each term reads the task's per-step quantities (``dexvip.sim.task.StepQuantities``, world frame, metres,
-radians) and returns an unweighted value; ``RewardFunction`` weights and sums them. The entropy bonus of
-Eq. 1 is PPO's entropy coefficient (``agent.ppo.entropy_coeff``), not a term here.
-
-Each term's ``batched`` is the same rule over the quantities of ``N`` worlds at once (``dexvip.sim.batch``,
-torch tensors on any device), for a batched simulator (``env.backend=mjwarp``); tests hold the two forms
-equal on the oracle's trajectories.
+Each term is one rule over the quantities of ``N`` worlds at once (``batched``: ``dexvip.sim.batch``, world
+frame, metres, radians; torch tensors on any device) and returns an unweighted value per world;
+``RewardFunction`` weights and sums them. Both backends call it on all their worlds at each step; called on
+one world's ``StepQuantities`` (the landscape, tests), a term runs the same rule on a batch of one. The
+entropy bonus of Eq. 1 is PPO's entropy coefficient (``agent.ppo.entropy_coeff``), not a term here.
 """
 
 from __future__ import annotations
@@ -37,41 +35,43 @@ def chamfer_distance(a: np.ndarray, b: np.ndarray, cap: float | None = None) -> 
     """Supp. Eq. 2: sum over ``a`` of the squared distance to the nearest point of ``b``, plus the same from
     ``b`` to ``a`` (m^2). ``a`` (M, 3), ``b`` (N, 3). With ``cap`` (m), each nearest distance counts at most
     ``cap``."""
-    return chamfer_from_distances(cdist(a, b), cap)
+    return float(chamfer_from_distances(torch.as_tensor(cdist(a, b))[None], cap)[0])
 
 
-def chamfer_from_distances(distances: np.ndarray, cap: float | None = None) -> float:
-    """``chamfer_distance`` of two point sets from their (M, N) pairwise distances (m): the world computes
-    the hand–affordance distances at every step already."""
-    nearest = np.concatenate([distances.min(axis=1), distances.min(axis=0)])
-    if cap is not None:
-        nearest = np.minimum(nearest, cap)
-    return float(np.dot(nearest, nearest))
-
-
-def batched_chamfer_from_distances(distances: torch.Tensor, cap: float | None = None) -> torch.Tensor:
-    """``chamfer_from_distances`` of ``N`` pairs of point sets: (N, M, K) distances (m) in, (N,) out (m^2)."""
+def chamfer_from_distances(distances: torch.Tensor, cap: float | None = None) -> torch.Tensor:
+    """``chamfer_distance`` of ``N`` pairs of point sets from their (N, M, K) pairwise distances (m), (N,) out
+    (m^2): the world computes the hand–affordance distances at every step already."""
     nearest = torch.cat([distances.amin(dim=2), distances.amin(dim=1)], dim=1)
     if cap is not None:
         nearest = nearest.clamp(max=cap)
     return (nearest * nearest).sum(dim=1)
 
 
+class RewardTerm:
+    """A reward term: ``batched`` is its rule; calling it on one world's quantities runs that rule on a batch
+    of one (float64, on the CPU)."""
+
+    name: str
+
+    def batched(self, q: BatchQuantities) -> torch.Tensor:
+        raise NotImplementedError
+
+    def __call__(self, q: StepQuantities) -> float:
+        return float(self.batched(BatchQuantities.from_steps([q], (q.object_name,)))[0])
+
+
 @dataclasses.dataclass(frozen=True)
-class SuccessReward:
+class SuccessReward(RewardTerm):
     """R_succ: +1 per step with hand–object contact and no object–table contact."""
 
     name: str = "succ"
-
-    def __call__(self, q: StepQuantities) -> float:
-        return 1.0 if q.grasped else 0.0
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         return q.grasped.to(q.touch_fraction.dtype)
 
 
 @dataclasses.dataclass(frozen=True)
-class AffordanceReward:
+class AffordanceReward(RewardTerm):
     """R_aff: minus the Chamfer distance (m^2) between the 10 hand points and the object's 20 affordance
     points; 0 once the distance is below ``threshold`` (GRAFF's option; 0 disables it).
 
@@ -90,48 +90,37 @@ class AffordanceReward:
     grasped_scale: float = 1.0
     name: str = "aff"
 
-    def __call__(self, q: StepQuantities) -> float:
-        distance = chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
-        value = 0.0 if distance < self.threshold else -distance
-        return value * self.grasped_scale if q.grasped else value
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
-        distance = batched_chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
+        distance = chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
         value = torch.where(distance < self.threshold, 0.0, -distance)
         return torch.where(q.grasped, value * self.grasped_scale, value)
 
 
 @dataclasses.dataclass(frozen=True)
-class TouchReward:
+class TouchReward(RewardTerm):
     """R_touch (the Touch baseline and the aff_touch ablation): +1 while at least ``fraction`` of the 21
     touch sensors are active."""
 
     fraction: float
     name: str = "touch"
 
-    def __call__(self, q: StepQuantities) -> float:
-        return 1.0 if q.touch_fraction >= self.fraction else 0.0
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         return (q.touch_fraction >= self.fraction).to(q.touch_fraction.dtype)
 
 
 @dataclasses.dataclass(frozen=True)
-class ComReward:
+class ComReward(RewardTerm):
     """R_com (the CoM baseline): minus the mean distance (m) from the 10 hand points to the object's centre
     of mass."""
 
     name: str = "com"
-
-    def __call__(self, q: StepQuantities) -> float:
-        return -float(np.linalg.norm(q.hand_points - q.object_com, axis=1).mean())
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         return -torch.linalg.vector_norm(q.hand_points - q.object_com[:, None], dim=2).mean(dim=1)
 
 
 @dataclasses.dataclass(frozen=True)
-class LiftReward:
+class LiftReward(RewardTerm):
     """R_lift, a shaping term of ours (not in the paper): while the object is grasped (R_succ's condition),
     the height its centre of mass has gained since the episode's start as a fraction of ``height`` (m),
     clipped to [0, 1].
@@ -150,18 +139,13 @@ class LiftReward:
     off_table: bool = False
     name: str = "lift"
 
-    def __call__(self, q: StepQuantities) -> float:
-        if not (q.lifted if self.off_table else q.grasped):
-            return 0.0
-        return min(max(q.object_lift / self.height, 0.0), 1.0)
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         paid = q.lifted if self.off_table else q.grasped
         return torch.where(paid, (q.object_lift / self.height).clamp(0.0, 1.0), 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
-class TablePenalty:
+class TablePenalty(RewardTerm):
     """R_table, a shaping term of ours (not in the paper): -1 while the hand touches the table, or with
     ``while_grasped`` only while it also holds the object off the table (R_succ's condition).
 
@@ -176,18 +160,13 @@ class TablePenalty:
     while_grasped: bool = False
     name: str = "table"
 
-    def __call__(self, q: StepQuantities) -> float:
-        if self.while_grasped and not q.grasped:
-            return 0.0
-        return -1.0 if q.hand_table_contact else 0.0
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         charged = q.hand_table_contact & q.grasped if self.while_grasped else q.hand_table_contact
         return -charged.to(q.touch_fraction.dtype)
 
 
 @dataclasses.dataclass(frozen=True)
-class ReachReward:
+class ReachReward(RewardTerm):
     """R_reach, a shaping term of ours (not in the paper): minus how far (m) the mean of the 10 hand points is
     beyond ``radius`` of the object's centre of mass; 0 within it.
 
@@ -201,16 +180,12 @@ class ReachReward:
     radius: float
     name: str = "reach"
 
-    def __call__(self, q: StepQuantities) -> float:
-        distance = float(np.linalg.norm(q.hand_points.mean(axis=0) - q.object_com))
-        return -max(distance - self.radius, 0.0)
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         distance = torch.linalg.vector_norm(q.hand_points.mean(dim=1) - q.object_com, dim=1)
         return -(distance - self.radius).clamp(min=0.0)
 
 
-class PoseReward:
+class PoseReward(RewardTerm):
     """R_pose: minus the hierarchically weighted mean absolute joint-angle error (rad) between the hand and
     the object's target pose from the priors, applied only while at least ``fraction`` of the touch sensors
     are active (Supp. B); 0 otherwise.
@@ -233,10 +208,22 @@ class PoseReward:
         self._target_pose = target_pose
         self._fraction = fraction
         self._targets: dict[str, np.ndarray] = {}
+        self._tensors: dict[tuple, tuple[torch.Tensor, ...]] = {}  # (names, dtype, device) -> targets, ids, weights
 
     def error(self, joint_pos: np.ndarray, object_name: str) -> float:
         """The weighted mean absolute error (rad) of ``joint_pos`` (30,) against the object's target."""
-        return float(self._weights @ np.abs(joint_pos[self._joint_ids] - self._target_of(object_name)))
+        joints = torch.as_tensor(np.asarray(joint_pos, float))[None]
+        return float(self.batched_error(joints, torch.zeros(1, dtype=torch.int64), (object_name,))[0])
+
+    def batched_error(self, joint_pos: torch.Tensor, object_index: torch.Tensor, names) -> torch.Tensor:
+        """``error`` of ``N`` hands: ``joint_pos`` (N, 30), each against the target of ``names[object_index]``."""
+        key = (tuple(names), joint_pos.dtype, joint_pos.device)
+        if key not in self._tensors:
+            targets = np.stack([self._target_of(name) for name in names])
+            self._tensors[key] = tuple(torch.as_tensor(a, dtype=dtype, device=joint_pos.device) for a, dtype in (
+                (targets, joint_pos.dtype), (self._joint_ids, torch.int64), (self._weights, joint_pos.dtype)))
+        targets, ids, weights = self._tensors[key]
+        return (joint_pos[:, ids] - targets[object_index]).abs() @ weights
 
     def _target_of(self, object_name: str) -> np.ndarray:
         """The object's target angles (rad) of the weighted joints."""
@@ -245,25 +232,16 @@ class PoseReward:
             target = self._targets[object_name] = np.asarray(self._target_pose(object_name), float)[self._joint_ids]
         return target
 
-    def __call__(self, q: StepQuantities) -> float:
-        if q.touch_fraction < self._fraction:
-            return 0.0
-        return -self.error(q.joint_pos, q.object_name)
-
     def batched(self, q: BatchQuantities) -> torch.Tensor:
-        names = q.object_names
-        targets = torch.as_tensor(np.stack([self._target_of(name) for name in names]), dtype=q.joint_pos.dtype,
-                                  device=q.joint_pos.device)
-        ids = torch.as_tensor(self._joint_ids, device=q.joint_pos.device)
-        weights = torch.as_tensor(self._weights, dtype=q.joint_pos.dtype, device=q.joint_pos.device)
-        error = (q.joint_pos[:, ids] - targets[q.object_index]).abs() @ weights
+        error = self.batched_error(q.joint_pos, q.object_index, q.object_names)
         return torch.where(q.touch_fraction < self._fraction, 0.0, -error)
 
 
 class RewardFunction:
-    """Weighted sum of reward terms; ``__call__`` returns the total and every term's unweighted value."""
+    """Weighted sum of reward terms: the total and every term's unweighted value, in ``N`` worlds
+    (``batched``) or in one (``__call__``)."""
 
-    def __init__(self, weighted_terms: list[tuple[float, Callable[[StepQuantities], float]]]):
+    def __init__(self, weighted_terms: list[tuple[float, RewardTerm]]):
         self._terms = [(float(w), term) for w, term in weighted_terms if w != 0.0]
 
     @property
@@ -271,9 +249,8 @@ class RewardFunction:
         return tuple(term.name for _, term in self._terms)
 
     def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
-        values = {term.name: term(q) for _, term in self._terms}
-        total = sum(w * values[term.name] for w, term in self._terms)
-        return float(total), values
+        total, values = self.batched(BatchQuantities.from_steps([q], (q.object_name,)))
+        return float(total[0]), {name: float(value[0]) for name, value in values.items()}
 
     def batched(self, q: BatchQuantities) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """The total and every term's unweighted value in each of ``N`` worlds ((N,) tensors)."""

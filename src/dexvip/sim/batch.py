@@ -1,8 +1,8 @@
 """The task's per-step quantities of ``N`` worlds at once, as torch tensors (the batched ``StepQuantities``).
 
-A batched backend (``dexvip.sim.warp_world``) fills one per control step on its device; the reward terms'
-batched forms (``dexvip.rewards.terms``) read it. ``from_steps`` stacks per-world ``StepQuantities`` into
-one, so the batched forms can be checked against the per-world ones on the same states.
+The reward terms (``dexvip.rewards.terms``) read it. A batched backend (``dexvip.sim.warp_world``) fills one
+per control step on its device; the composer backend stacks its worlds' ``StepQuantities`` into one
+(``from_steps``).
 """
 
 from __future__ import annotations
@@ -42,19 +42,23 @@ class BatchQuantities:
 
     @classmethod
     def from_steps(cls, steps: Sequence[StepQuantities], object_names: Sequence[str]) -> BatchQuantities:
-        """The batch of per-world ``steps`` (float64, on the CPU)."""
+        """The batch of per-world ``steps`` (float64, on the CPU): one stack per array field, one per kind of
+        scalar (the composer backend builds one at every control step)."""
         names = tuple(object_names)
-
-        def stack(name: str, dtype=torch.float64) -> torch.Tensor:
-            return torch.as_tensor(np.stack([np.asarray(getattr(q, name)) for q in steps]), dtype=dtype)
-
-        flags = {name: stack(name, torch.bool) for name in
-                 ("grasped", "lifted", "hand_object_contact", "object_table_contact", "hand_table_contact", "touch")}
+        arrays = {name: torch.from_numpy(np.stack([np.asarray(getattr(q, name)) for q in steps]))
+                  for name in _ARRAY_FIELDS}
+        flags = torch.from_numpy(np.array([[getattr(q, name) for name in _FLAG_FIELDS] for q in steps], bool))
+        scalars = torch.from_numpy(np.array([[getattr(q, name) for name in _SCALAR_FIELDS] for q in steps], np.float64))
         return cls(
             object_names=names,
             object_index=torch.tensor([names.index(q.object_name) for q in steps]),
-            **flags,
-            **{name: stack(name) for name in ("touch_fraction", "hand_points", "aff_points", "hand_aff_dist",
-                                              "object_pos", "object_quat", "object_com", "object_lift",
-                                              "joint_pos", "joint_vel")},
+            **{name: flags[:, j] for j, name in enumerate(_FLAG_FIELDS)},
+            **{name: scalars[:, j] for j, name in enumerate(_SCALAR_FIELDS)},
+            **arrays,
         )
+
+
+_FLAG_FIELDS = ("grasped", "lifted", "hand_object_contact", "object_table_contact", "hand_table_contact")
+_SCALAR_FIELDS = ("touch_fraction", "object_lift")
+_ARRAY_FIELDS = ("touch", "hand_points", "aff_points", "hand_aff_dist", "object_pos", "object_quat", "object_com",
+                 "joint_pos", "joint_vel")
