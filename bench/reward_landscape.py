@@ -3,7 +3,7 @@ for the oracle's grasp, a hover, a flight, a knock-off and a scoop on each objec
 and preset the overrides give. Violations of grasp > hover > flee, grasp > knock-off, grasp > scoop are listed;
 the last line is ``landscape violations=<n> methods=<n> objects=<n>``.
 
-    python bench/reward_landscape.py [--methods dexvip graff ...] [--yaw 0.3] [--terms] [hydra overrides ...]
+    python bench/reward_landscape.py [--methods dexvip,graff,...] [--yaw 0.3] [--terms] [hydra overrides ...]
 """
 
 from __future__ import annotations
@@ -34,7 +34,9 @@ def method_overrides(method: str) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    # Comma-separated, so that the Hydra overrides after it stay overrides.
+    parser.add_argument("--methods", type=lambda text: text.split(","), default=list(METHODS),
+                        help="comma-separated, e.g. dexvip,graff")
     parser.add_argument("--yaw", type=float, default=0.3, help="the objects' yaw (rad)")
     parser.add_argument("--terms", action="store_true", help="also print each term's summed value")
     args, overrides = parser.parse_known_args()

@@ -11,7 +11,7 @@ from torchrl.envs import Compose, RewardScaling, RewardSum, StepCounter, Transfo
 from dexvip.config import CriticInputs, EnvBackend
 from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
-from dexvip.envs.normalization import BatchVecNorm
+from dexvip.envs.normalization import HeldVecNorm
 from dexvip.envs.object_sampling import make_object_sampler
 from dexvip.errors import UserError
 from dexvip.rewards import RewardFunction, make_reward_function
@@ -170,7 +170,7 @@ def make_env_transforms(
         keys = [*NORMALIZED_KEYS, *(true_state_key(k) for k in NORMALIZED_KEYS if k in copied)]
         until = cfg.collector.normalize_observations_until
         hold = (until, training_frames_per_step) if until is not None and training_frames_per_step is not None else None
-        transforms.append(BatchVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True, hold_after=hold))
+        transforms.append(HeldVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True, hold_after=hold))
     # The episode reward is summed before scaling: logs and metrics read the reward as defined.
     transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
     return Compose(*transforms)
