@@ -130,6 +130,16 @@ def test_the_run_header_says_when_r_table_is_charged(caplog, while_grasped):
     assert "command line (over the preset): nothing" in caplog.text
 
 
+@pytest.mark.parametrize("off_table", [False, True])
+def test_the_run_header_says_when_r_lift_is_paid(caplog, off_table):
+    cfg = compose_config("experiment=quickstart", f"reward.lift_off_table={str(off_table).lower()}")
+    run = describe_run(cfg, "quickstart")
+    assert run["lift_off_table"] is off_table
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(run)
+    assert ("lift 20 (hand off the table)" in caplog.text) is off_table
+
+
 def test_the_run_header_names_the_command_line_overrides(caplog):
     overrides = ["experiment=quickstart", "noise=heavy", "noise.proprio_std=0"]
     run = describe_run(compose_config(*overrides), "quickstart", overrides)
