@@ -118,26 +118,18 @@ def test_a_scheduled_learning_rate_is_what_the_updates_use(tmp_path):
     assert last_lr == pytest.approx({linear: lr / 2, adaptive: lr / 16})
 
 
-@pytest.mark.parametrize("while_grasped", [False, True])
-def test_the_run_header_says_when_r_table_is_charged(caplog, while_grasped):
-    cfg = compose_config("experiment=quickstart", f"reward.table_while_grasped={str(while_grasped).lower()}")
+@pytest.mark.parametrize("key, phrase", [("table_while_grasped", "table 1 (while grasped)"),
+                                         ("lift_off_table", "lift 20 (hand off the table)")])
+@pytest.mark.parametrize("on", [False, True])
+def test_the_run_header_says_when_r_table_and_r_lift_are_paid(caplog, key, phrase, on):
+    cfg = compose_config("experiment=quickstart", f"reward.{key}={str(on).lower()}")
     run = describe_run(cfg, "quickstart")
-    assert run["table_while_grasped"] is while_grasped
+    assert run[key] is on
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(run)
-    assert "lift 20, table 1" in caplog.text
-    assert ("table 1 (while grasped)" in caplog.text) is while_grasped
+    assert ("lift 20" in caplog.text) and ("table 1" in caplog.text)
+    assert (phrase in caplog.text) is on
     assert "command line (over the preset): nothing" in caplog.text
-
-
-@pytest.mark.parametrize("off_table", [False, True])
-def test_the_run_header_says_when_r_lift_is_paid(caplog, off_table):
-    cfg = compose_config("experiment=quickstart", f"reward.lift_off_table={str(off_table).lower()}")
-    run = describe_run(cfg, "quickstart")
-    assert run["lift_off_table"] is off_table
-    with caplog.at_level(logging.INFO, logger="dexvip.train"):
-        log_run_header(run)
-    assert ("lift 20 (hand off the table)" in caplog.text) is off_table
 
 
 def test_the_run_header_names_the_command_line_overrides(caplog):
