@@ -176,8 +176,8 @@ class RewardConfig:
     com: float = 0.0
     lift: float = 0.0
     lift_height: float = 0.1
-    # true: R_lift only while the hand is off the table too (the lift metric's condition), not while grasped.
-    lift_off_table: bool = False
+    # The fraction of R_lift paid while the grasping hand also touches the table (1: as off it; 0: a lift only).
+    lift_on_table: float = 1.0
     table: float = 0.0
     # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
     table_while_grasped: bool = False

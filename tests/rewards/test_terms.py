@@ -72,12 +72,13 @@ def test_lift_reward_pays_the_height_gained_while_grasped_only():
     assert lift(quantities(hand_object_contact=True, object_lift=0.05)) == 0.0
 
 
-def test_lift_reward_off_the_table_pays_a_lift_and_not_a_hand_propped_on_the_table():
-    lift = LiftReward(height=0.1, off_table=True)
+@pytest.mark.parametrize("on_table", [0.0, 0.5, 1.0])
+def test_lift_reward_pays_a_hand_propped_on_the_table_its_fraction_of_a_lift(on_table):
+    lift = LiftReward(height=0.1, on_table=on_table)
     held = dict(grasped=True, hand_object_contact=True, object_table_contact=False, object_lift=0.07)
     assert lift(quantities(**held, lifted=True)) == pytest.approx(0.7)
-    assert lift(quantities(**held, lifted=False, hand_table_contact=True)) == 0.0
-    assert LiftReward(height=0.1)(quantities(**held, lifted=False, hand_table_contact=True)) == pytest.approx(0.7)
+    assert lift(quantities(**held, lifted=False, hand_table_contact=True)) == pytest.approx(0.7 * on_table)
+    assert lift(quantities(object_lift=0.07, lifted=False)) == 0.0
 
 
 def test_table_penalty_is_minus_one_while_the_hand_touches_the_table():
@@ -173,7 +174,7 @@ def test_a_batch_gives_every_world_the_values_it_gets_alone():
     terms = [
         (1.0, SuccessReward()), (0.5, AffordanceReward(threshold=0.002, distance_cap=0.3, grasped_scale=3.0)),
         (0.3, TouchReward(0.3)), (0.2, ComReward()), (0.4, LiftReward(0.1)),
-        (0.4, LiftReward(0.1, off_table=True, name="lift_off_table")), (0.1, TablePenalty()),
+        (0.4, LiftReward(0.1, on_table=0.5, name="lift_on_table")), (0.1, TablePenalty()),
         (0.1, TablePenalty(while_grasped=True, name="scoop")), (0.6, ReachReward(0.1)),
         (0.7, PoseReward(lambda name: TARGET if name == "mug" else -TARGET, WEIGHTS, 0.3)),
     ]
@@ -195,7 +196,7 @@ def test_a_batch_gives_every_world_the_values_it_gets_alone():
         assert {name: float(v[i]) for name, v in values.items()} == pytest.approx(expected, rel=1e-12, abs=1e-15)
         assert float(total[i]) == pytest.approx(expected_total, rel=1e-12, abs=1e-15)
     # The batch covers both sides of every gate.
-    for name in ("succ", "touch", "lift", "lift_off_table", "table", "scoop", "reach", "pose"):
+    for name in ("succ", "touch", "lift", "lift_on_table", "table", "scoop", "reach", "pose"):
         assert len(set(values[name].tolist())) > 1, name
 
 

@@ -118,13 +118,13 @@ def test_a_scheduled_learning_rate_is_what_the_updates_use(tmp_path):
     assert last_lr == pytest.approx({linear: lr / 2, adaptive: lr / 16})
 
 
-@pytest.mark.parametrize("key, phrase", [("table_while_grasped", "table 1 (while grasped)"),
-                                         ("lift_off_table", "lift 20 (hand off the table)")])
+@pytest.mark.parametrize("key, value, default, phrase", [
+    ("table_while_grasped", "true", "false", "table 1 (while grasped)"),
+    ("lift_on_table", "0.5", "1", "lift 20 (x0.5 with the hand on the table)")])
 @pytest.mark.parametrize("on", [False, True])
-def test_the_run_header_says_when_r_table_and_r_lift_are_paid(caplog, key, phrase, on):
-    cfg = compose_config("experiment=quickstart", f"reward.{key}={str(on).lower()}")
+def test_the_run_header_says_when_r_table_and_r_lift_are_paid(caplog, key, value, default, phrase, on):
+    cfg = compose_config("experiment=quickstart", f"reward.{key}={value if on else default}")
     run = describe_run(cfg, "quickstart")
-    assert run[key] is on
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(run)
     assert ("lift 20" in caplog.text) and ("table 1" in caplog.text)

@@ -27,7 +27,7 @@ __all__ = [
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``, ``table``, ``reach``; ``lift_height`` and ``lift_off_table`` for R_lift, ``table_while_grasped`` for R_table, ``reach_radius`` for R_reach).
+    ``lift``, ``table``, ``reach``; ``lift_height`` and ``lift_on_table`` for R_lift, ``table_while_grasped`` for R_table, ``reach_radius`` for R_reach).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -37,7 +37,7 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
                                           grasped_scale=reward_cfg.aff_grasped_scale)),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
-        (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height, off_table=bool(reward_cfg.lift_off_table))),
+        (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height, on_table=float(reward_cfg.lift_on_table))),
         (reward_cfg.table, TablePenalty(while_grasped=bool(reward_cfg.table_while_grasped))),
         (reward_cfg.reach, ReachReward(radius=reward_cfg.reach_radius)),
     ]

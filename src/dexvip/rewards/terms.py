@@ -129,19 +129,21 @@ class LiftReward(RewardTerm):
     air, and a policy finds the scoop first; R_lift grows with the height, so raising the hand pays more
     at every centimetre.
 
-    ``off_table``: only while the hand is off the table too (the lift metric's condition,
-    ``StepQuantities.lifted``). Paid while merely grasped, R_lift pays a hand propped on the table that holds
-    the object 7 cm up 0.7 of its maximum at every step, and R_table's -1 is all that tells it from a lift:
-    two of three main-job seeds learned that prop (results/learning).
+    ``on_table``: the fraction of it paid while the hand also touches the table (grasped but not
+    ``StepQuantities.lifted``, the lift metric's condition); 1 pays every grasp alike, 0 only a lift. Paid in
+    full, R_lift pays a hand propped on the table that holds the object 7 cm up 0.7 of its maximum at every
+    step, and R_table's -1 is all that tells it from a lift: two of three main-job seeds learned that prop
+    (results/learning). Paid nothing, the prop that leads one seed to a grasp is gone and it never grasps.
     """
 
     height: float
-    off_table: bool = False
+    on_table: float = 1.0
     name: str = "lift"
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
-        paid = q.lifted if self.off_table else q.grasped
-        return torch.where(paid, (q.object_lift / self.height).clamp(0.0, 1.0), 0.0)
+        height = (q.object_lift / self.height).clamp(0.0, 1.0)
+        paid = torch.where(q.lifted, 1.0, self.on_table) * q.grasped.to(height.dtype)
+        return paid * height
 
 
 @dataclasses.dataclass(frozen=True)

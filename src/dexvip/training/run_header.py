@@ -74,7 +74,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "reward_weights": {name: float(reward[name]) for name in REWARD_WEIGHTS if reward[name]},
         "reach_radius_m": float(reward.reach_radius),
         "table_while_grasped": bool(reward.table_while_grasped),
-        "lift_off_table": bool(reward.lift_off_table),
+        "lift_on_table": float(reward.lift_on_table),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "aff_grasped_scale": float(reward.aff_grasped_scale),
@@ -115,8 +115,8 @@ def log_run_header(run: dict) -> None:
     """The run's description in a few lines, what its experiment preset sets and what the command line changes
     (which wins over the preset: e.g. one noise source's sigma set to 0 under ``noise=heavy``)."""
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
-    if run["lift_off_table"]:
-        when["lift"] = " (hand off the table)"
+    if run["lift_on_table"] != 1:
+        when["lift"] = f" (x{run['lift_on_table']:g} with the hand on the table)"
     if "reach" in run["reward_weights"]:
         when["reach"] = f" (beyond {run['reach_radius_m']:g} m)"
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
