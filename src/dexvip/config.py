@@ -178,6 +178,8 @@ class RewardConfig:
     lift_height: float = 0.1
     # The fraction of R_lift paid while the grasping hand also touches the table (1: as off it; 0: a lift only).
     lift_on_table: float = 1.0
+    # From this many training frames on (null: from the first); before them R_lift is paid in full on the table.
+    lift_on_table_from: Optional[int] = None
     table: float = 0.0
     # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
     table_while_grasped: bool = False

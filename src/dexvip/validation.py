@@ -141,6 +141,7 @@ RUN_LIMITS: dict[str, Limit] = {
     **{f"reward.{term}": FINITE for term in ("succ", "aff", "pose", "touch", "com", "lift", "table", "reach")},
     "reward.lift_height": above(0),
     "reward.lift_on_table": within(0, 1),
+    "reward.lift_on_table_from": optional(at_least(0)),
     "reward.reach_radius": at_least(0),
     "reward.aff_threshold": at_least(0),
     "reward.aff_distance_cap": optional(above(0)),

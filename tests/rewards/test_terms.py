@@ -81,6 +81,16 @@ def test_lift_reward_pays_a_hand_propped_on_the_table_its_fraction_of_a_lift(on_
     assert lift(quantities(object_lift=0.07, lifted=False)) == 0.0
 
 
+def test_a_reward_functions_term_takes_new_parameters_and_the_others_keep_theirs():
+    function = RewardFunction([(20.0, LiftReward(height=0.1)), (1.0, TablePenalty())])
+    propped = quantities(grasped=True, hand_object_contact=True, object_table_contact=False, lifted=False,
+                         hand_table_contact=True, object_lift=0.07)
+    assert function(propped)[0] == pytest.approx(20 * 0.7 - 1)
+    function.set_term("lift", on_table=0.0)
+    assert function.term("lift") == LiftReward(height=0.1, on_table=0.0)
+    assert function(propped) == (pytest.approx(-1.0), {"lift": 0.0, "table": -1.0})
+
+
 def test_table_penalty_is_minus_one_while_the_hand_touches_the_table():
     assert TablePenalty()(quantities(hand_table_contact=True)) == -1.0
     assert TablePenalty()(quantities(hand_table_contact=False)) == 0.0

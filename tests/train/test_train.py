@@ -132,6 +132,13 @@ def test_the_run_header_says_when_r_table_and_r_lift_are_paid(caplog, key, value
     assert "command line (over the preset): nothing" in caplog.text
 
 
+def test_the_run_header_says_from_which_frame_r_lift_pays_less_on_the_table(caplog):
+    cfg = compose_config("experiment=quickstart", "reward.lift_on_table=0", "reward.lift_on_table_from=1200000")
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(cfg, "quickstart"))
+    assert "lift 20 (x0 with the hand on the table from 1200000 frames)" in caplog.text
+
+
 def test_the_run_header_names_the_command_line_overrides(caplog):
     overrides = ["experiment=quickstart", "noise=heavy", "noise.proprio_std=0"]
     run = describe_run(compose_config(*overrides), "quickstart", overrides)

@@ -13,6 +13,7 @@ from dexvip.envs.grasp_env import GraspEnv
 from dexvip.envs.noise import NOISED_KEYS, make_noise_transforms, true_state_copy, true_state_key
 from dexvip.envs.normalization import HeldVecNorm
 from dexvip.envs.object_sampling import make_object_sampler
+from dexvip.envs.reward_schedule import LiftOnTableSwitch
 from dexvip.errors import UserError
 from dexvip.rewards import RewardFunction, make_reward_function
 from dexvip.sim.objects.library import stands_for
@@ -149,13 +150,14 @@ def make_env_transforms(
     training_objects: int | None = None,
 ) -> Compose:
     """The transforms ``make_env`` puts on its base env (the object sampling of ``object_sampling``, noise-free
-    copies for a true-state critic, noise, normalisation, episode reward and length), for envs built around
-    ``make_base_env`` directly (evaluation: rescaled or reweighted objects, in process). A training env passes
-    ``training_frames_per_step`` (training frames per step of this env), which ``noise.ramp_frames`` and
+    copies for a true-state critic, noise, R_lift's pay on the table over training, normalisation, episode
+    reward and length), for envs built around ``make_base_env`` directly (evaluation: rescaled or reweighted
+    objects, in process). A training env passes ``training_frames_per_step`` (training frames per step of this
+    env), which ``noise.ramp_frames``, ``reward.lift_on_table_from`` and
     ``collector.normalize_observations_until`` count in, and ``training_objects`` (its object count); without
-    them there is no curriculum, the noise is full, the statistics never hold and objects are drawn as the
-    caller selects them. ``true_state=False`` leaves out the noise-free copies
-    (evaluation: only the actor runs)."""
+    them there is no curriculum: the noise is full, R_lift is paid on the table as ``reward.lift_on_table``
+    says, the statistics never hold and objects are drawn as the caller selects them. ``true_state=False``
+    leaves out the noise-free copies (evaluation: only the actor runs)."""
     sampler = (make_object_sampler(cfg.object_sampling, training_objects, cfg.eval.success_window)
                if training_frames_per_step is not None and training_objects else None)
     transforms = [sampler] if sampler is not None else []
@@ -163,6 +165,9 @@ def make_env_transforms(
     transforms += [true_state_copy(copied)] if copied else []
     transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
                                         success_window=cfg.eval.success_window, objects=training_objects)
+    if cfg.reward.lift and cfg.reward.lift_on_table_from is not None and training_frames_per_step is not None:
+        transforms.append(LiftOnTableSwitch(cfg.reward.lift_on_table_from, training_frames_per_step,
+                                            cfg.reward.lift_on_table))
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy

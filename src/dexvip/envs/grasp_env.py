@@ -99,7 +99,8 @@ class GraspEnv(EnvBase):
         self._envs = list(composer_envs)
         self._stepper = WorldStepper(physics_threads)
         self._tasks = [e.task for e in self._envs]
-        self._reward_fn = reward_fn
+        # Public: a training transform changes its terms' parameters over training (envs/reward_schedule.py).
+        self.reward_function = reward_fn
         task = self._tasks[0]
         self._visual = task.config.visual
         self._n_objects = len(task.objects.names)
@@ -206,7 +207,7 @@ class GraspEnv(EnvBase):
         live = np.flatnonzero(~self._diverged)
         if len(live):
             batch = BatchQuantities.from_steps([self._tasks[i].quantities for i in live], self.object_names)
-            total, terms = self._reward_fn.batched(batch)
+            total, terms = self.reward_function.batched(batch)
             rewards[live] = total.numpy()
             self._last_terms[live] = torch.stack([terms[name] for name in self._term_names], dim=1).numpy()
         out = self._pack()

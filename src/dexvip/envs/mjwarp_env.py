@@ -38,7 +38,8 @@ class MJWarpGraspEnv(EnvBase):
     def __init__(self, composer_env, worlds: int, reward_fn: RewardFunction, warp_device: str, sizes: WarpSizes):
         self._world = WarpWorlds(composer_env, worlds, warp_device, sizes)
         super().__init__(device=self._world.torch_device, batch_size=torch.Size([worlds]))
-        self._reward_fn = reward_fn
+        # Public: a training transform changes its terms' parameters over training (envs/reward_schedule.py).
+        self.reward_function = reward_fn
         self._term_names = reward_fn.term_names
         specs = grasp_specs(worlds, len(self._world.object_names), self._term_names, None)
         self.observation_spec, self.action_spec, self.reward_spec, self.full_done_spec = specs
@@ -139,7 +140,7 @@ class MJWarpGraspEnv(EnvBase):
         self._steps += 1
         q = world.quantities()
         self._diverged = world.diverged(q)
-        reward, terms = self._reward_fn.batched(q)
+        reward, terms = self.reward_function.batched(q)
         valid = ~self._diverged
         self._terms = torch.stack([terms[name] for name in self._term_names], dim=1).to(torch.float32)
         self._terms[~valid] = 0.0

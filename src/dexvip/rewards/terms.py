@@ -250,6 +250,15 @@ class RewardFunction:
     def term_names(self) -> tuple[str, ...]:
         return tuple(term.name for _, term in self._terms)
 
+    def term(self, name: str) -> RewardTerm:
+        (term,) = [term for _, term in self._terms if term.name == name]
+        return term
+
+    def set_term(self, name: str, **changes) -> None:
+        """Replace the parameters ``changes`` of the term ``name`` (e.g. ``on_table`` of R_lift over training)."""
+        self._terms = [(weight, dataclasses.replace(term, **changes) if term.name == name else term)
+                       for weight, term in self._terms]
+
     def __call__(self, q: StepQuantities) -> tuple[float, dict[str, float]]:
         total, values = self.batched(BatchQuantities.from_steps([q], (q.object_name,)))
         return float(total[0]), {name: float(value[0]) for name, value in values.items()}

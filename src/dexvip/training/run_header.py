@@ -75,6 +75,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "reach_radius_m": float(reward.reach_radius),
         "table_while_grasped": bool(reward.table_while_grasped),
         "lift_on_table": float(reward.lift_on_table),
+        "lift_on_table_from": reward.lift_on_table_from,
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "aff_grasped_scale": float(reward.aff_grasped_scale),
@@ -116,7 +117,8 @@ def log_run_header(run: dict) -> None:
     (which wins over the preset: e.g. one noise source's sigma set to 0 under ``noise=heavy``)."""
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
     if run["lift_on_table"] != 1:
-        when["lift"] = f" (x{run['lift_on_table']:g} with the hand on the table)"
+        when["lift"] = f" (x{run['lift_on_table']:g} with the hand on the table"
+        when["lift"] += f" from {run['lift_on_table_from']} frames)" if run["lift_on_table_from"] else ")"
     if "reach" in run["reward_weights"]:
         when["reach"] = f" (beyond {run['reach_radius_m']:g} m)"
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())

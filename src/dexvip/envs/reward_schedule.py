@@ -1,0 +1,47 @@
+"""R_lift's pay for a hand on the table over training (``reward.lift_on_table_from``).
+
+A policy finds its first grasps with the hand on the table (a prop), paid by R_lift in full; paid less there
+from the first frame, two seeds never grasped, and paid in full throughout, two of four seeds kept the prop
+(results/learning). :class:`LiftOnTableSwitch` pays it in full until a frame count, then at the fraction of the
+reward config (``reward.lift_on_table``), which the env's own term holds (and evaluation uses).
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs.transforms import Transform
+
+
+class LiftOnTableSwitch(Transform):
+    """R_lift in full while the grasping hand touches the table until ``from_frames`` training frames, then at
+    ``fraction``: sets the ``on_table`` of the base env's ``lift`` term. It counts the env's steps (a
+    persistent buffer, so checkpoints hold it and a resumed run switches at the same frame); a step of this
+    process's env is ``frames_per_step`` training frames. A step's reward uses the value set after the step
+    before it."""
+
+    def __init__(self, from_frames: int, frames_per_step: int, fraction: float):
+        super().__init__(in_keys=[], out_keys=[])
+        self.from_frames, self.frames_per_step, self.fraction = int(from_frames), int(frames_per_step), float(fraction)
+        self.register_buffer("steps", torch.zeros((), dtype=torch.long))
+        self._applied: float | None = None
+
+    @property
+    def paid_on_table(self) -> float:
+        """The share of R_lift paid with the hand on the table now."""
+        return 1.0 if int(self.steps) * self.frames_per_step < self.from_frames else self.fraction
+
+    def _set_pay(self) -> None:
+        value = self.paid_on_table
+        if value != self._applied:
+            self.parent.base_env.reward_function.set_term("lift", on_table=value)
+            self._applied = value
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        self._set_pay()
+        return tensordict_reset
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        self.steps += 1
+        self._set_pay()
+        return next_tensordict
