@@ -190,6 +190,11 @@ class RewardConfig:
     aff_distance_cap: Optional[float] = None
     # R_aff is multiplied by this while the object is grasped (1: the paper's).
     aff_grasped_scale: float = 1.0
+    # R_aff's bonus while grasped: aff_grasp_bonus * exp(-max(0, d - aff_grasp_radius) / aff_grasp_falloff),
+    # d (m) the mean hand point's distance to the affordance region (0: the paper's, no bonus).
+    aff_grasp_bonus: float = 0.0
+    aff_grasp_radius: float = 0.03
+    aff_grasp_falloff: float = 0.02
     touch_fraction_threshold: float = 0.3
     pose_weights: dict[str, float] = field(default_factory=dict)
 

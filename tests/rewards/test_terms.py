@@ -162,6 +162,20 @@ def test_affordance_reward_while_grasped_is_scaled_and_the_approach_is_not():
     assert scaled(quantities(grasped=True, **far)) == pytest.approx(20 * plain(quantities(grasped=True, **far)))
 
 
+def test_affordance_grasp_bonus_pays_a_grasp_more_the_nearer_it_sits_to_the_region():
+    """The bonus is paid in full while grasped with the mean hand point within the radius, e^-1 of it one
+    falloff beyond, and not at all without a grasp; R_aff's penalty is as without it."""
+    plain = AffordanceReward(threshold=0.0)
+    bonus = AffordanceReward(threshold=0.0, grasp_bonus=20.0, grasp_radius=0.03, grasp_falloff=0.02)
+    aff = np.zeros((20, 3))
+    at = lambda d, grasped: quantities(grasped=grasped, aff_points=aff, hand_points=np.tile([d, 0.0, 0.0], (10, 1)))  # noqa: E731
+    for d in (0.01, 0.03, 0.05, 0.09):
+        assert bonus(at(d, False)) == pytest.approx(plain(at(d, False)))
+    extra = {d: bonus(at(d, True)) - plain(at(d, True)) for d in (0.01, 0.03, 0.05, 0.09)}
+    assert extra[0.01] == pytest.approx(20.0) and extra[0.03] == pytest.approx(20.0)
+    assert extra[0.05] == pytest.approx(20.0 * np.exp(-1.0)) and extra[0.09] == pytest.approx(20.0 * np.exp(-3.0))
+
+
 def test_reach_reward_is_flat_within_its_radius_and_minus_the_excess_beyond():
     com = np.array([0.0, 0.0, 0.05])
     at = lambda d: quantities(object_com=com, hand_points=np.tile(com + [0.0, d, 0.0], (10, 1)))  # noqa: E731
@@ -183,6 +197,7 @@ def test_a_batch_gives_every_world_the_values_it_gets_alone():
     objects' target poses), every world gets the value it gets in a batch of its own."""
     terms = [
         (1.0, SuccessReward()), (0.5, AffordanceReward(threshold=0.002, distance_cap=0.3, grasped_scale=3.0)),
+        (0.5, AffordanceReward(threshold=0.0, grasp_bonus=2.0, grasp_falloff=0.05, name="aff_bonus")),
         (0.3, TouchReward(0.3)), (0.2, ComReward()), (0.4, LiftReward(0.1)),
         (0.4, LiftReward(0.1, on_table=0.5, name="lift_on_table")), (0.1, TablePenalty()),
         (0.1, TablePenalty(while_grasped=True, name="scoop")), (0.6, ReachReward(0.1)),
@@ -206,7 +221,7 @@ def test_a_batch_gives_every_world_the_values_it_gets_alone():
         assert {name: float(v[i]) for name, v in values.items()} == pytest.approx(expected, rel=1e-12, abs=1e-15)
         assert float(total[i]) == pytest.approx(expected_total, rel=1e-12, abs=1e-15)
     # The batch covers both sides of every gate.
-    for name in ("succ", "touch", "lift", "lift_on_table", "table", "scoop", "reach", "pose"):
+    for name in ("succ", "touch", "lift", "lift_on_table", "table", "scoop", "reach", "pose", "aff_bonus"):
         assert len(set(values[name].tolist())) > 1, name
 
 

@@ -34,7 +34,9 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
     terms = [
         (reward_cfg.succ, SuccessReward()),
         (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap,
-                                          grasped_scale=reward_cfg.aff_grasped_scale)),
+                                          grasped_scale=reward_cfg.aff_grasped_scale,
+                                          grasp_bonus=reward_cfg.aff_grasp_bonus, grasp_radius=reward_cfg.aff_grasp_radius,
+                                          grasp_falloff=reward_cfg.aff_grasp_falloff)),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height, on_table=float(reward_cfg.lift_on_table))),

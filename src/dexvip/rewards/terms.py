@@ -83,17 +83,31 @@ class AffordanceReward(RewardTerm):
     R_aff is mostly the approach's: where on the object a held grasp sits moves the return by about 1% under
     the CPU shaping's R_lift, so nothing pays for the affordance region; scaled while grasped, it does, without
     weighing more on the approach.
+
+    ``grasp_bonus`` (ours; 0: the paper's) adds, while the object is grasped, ``grasp_bonus`` times
+    ``exp(-max(0, d - grasp_radius) / grasp_falloff)``, where ``d`` (m) is the mean over the hand points of the
+    distance to the nearest affordance point (the quantity Functionality compares with its threshold). A
+    penalty scaled while grasped charges a grasp for being held at all; the bonus pays it, more the nearer
+    it sits to the region, so it adds to what leads a policy to grasp instead of taking from it.
     """
 
     threshold: float
     distance_cap: float | None = None
     grasped_scale: float = 1.0
+    grasp_bonus: float = 0.0
+    grasp_radius: float = 0.03
+    grasp_falloff: float = 0.02
     name: str = "aff"
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
         distance = chamfer_from_distances(q.hand_aff_dist, self.distance_cap)
         value = torch.where(distance < self.threshold, 0.0, -distance)
-        return torch.where(q.grasped, value * self.grasped_scale, value)
+        value = torch.where(q.grasped, value * self.grasped_scale, value)
+        if not self.grasp_bonus:
+            return value
+        mean_distance = q.hand_aff_dist.amin(dim=2).mean(dim=1)
+        nearness = torch.exp(-(mean_distance - self.grasp_radius).clamp(min=0.0) / self.grasp_falloff)
+        return value + self.grasp_bonus * nearness * q.grasped.to(value.dtype)
 
 
 @dataclasses.dataclass(frozen=True)

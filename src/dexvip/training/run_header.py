@@ -79,6 +79,8 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "aff_grasped_scale": float(reward.aff_grasped_scale),
+        "aff_grasp_bonus": {"bonus": float(reward.aff_grasp_bonus), "radius_m": float(reward.aff_grasp_radius),
+                            "falloff_m": float(reward.aff_grasp_falloff)} if reward.aff and reward.aff_grasp_bonus else None,
         "shaping": cfg.shaping.name,
         "experiment": experiment,
         "objects": [asset.name for asset in load_assets(cfg.objects)],
@@ -125,6 +127,9 @@ def log_run_header(run: dict) -> None:
     log.info("method=%s (%s), seed %s, %d frames", run["method"], run["description"] or "no description",
              run["seed"], run["total_frames"])
     grasped = f", x{run['aff_grasped_scale']:g} while grasped" if run["aff_grasped_scale"] != 1 else ""
+    if run["aff_grasp_bonus"]:
+        grasped += ", +{bonus:g} while grasped within {radius_m:g} m of the region (falloff {falloff_m:g} m)".format(
+            **run["aff_grasp_bonus"])
     log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m%s; shaping=%s",
              weights, run["touch_gate"], run["aff_distance_cap_m"], grasped, run["shaping"])
     noise = run["noise"]
