@@ -8,6 +8,9 @@ defaults:
   # null: the protocol constants the run was configured with (cfg.eval); eval=paper: conf/eval/paper.yaml
   # (select a group before overriding one of its fields: eval=paper eval.success_window=40).
   - eval: null
+  # null: the run's own objects; a conf/objects option (objects=heldout_contactdb: the ContactDB objects
+  # outside quick_contactdb) evaluates on that set instead, and the results name the objects never trained on.
+  - objects: null
   - _self_
 
 # One checkpoint, or a sweep dir whose every */checkpoints/last.pt is evaluated.

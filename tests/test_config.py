@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from dexvip import paths
-from dexvip.cli import expand_ranges
+from dexvip.cli import check_group_choices, expand_ranges
 from tests.conftest import compose_config
 
 GROUPS = sorted(p.name for p in paths.conf_dir().iterdir() if p.is_dir())
@@ -177,3 +177,19 @@ def test_an_added_override_joins_the_command_lines_own(monkeypatch, argv):
     given = get_args_parser().parse_args(argv)
     assert parsed.overrides == ["+x=1", *given.overrides]
     assert (parsed.cfg, parsed.info, parsed.multirun) == (given.cfg, given.info, given.multirun)
+
+
+@pytest.mark.parametrize("arg, named", [("objects=quick_contactdb", None), ("noise=none,heavy", None), ("noise=null", None),
+                                        ("seed=3", None), ("reward.lift=2", None), ("objects=nope", "objects=nope"),
+                                        ("noise=none,loud", "noise=loud")])
+def test_a_group_option_that_does_not_exist_ends_the_program_on_one_line(arg, named):
+    if named is None:
+        check_group_choices([arg], paths.conf_dir())
+        return
+    with pytest.raises(SystemExit) as exit_info:
+        check_group_choices([arg], paths.conf_dir())
+    text = str(exit_info.value.code)
+    group = named.split("=")[0]
+    assert text.startswith(f"error: {named}: no such option (conf/{group}/{named.split('=')[1]}.yaml); known: ")
+    assert "\n" not in text
+    assert text.split("known: ")[1].split(", ") == sorted(f.stem for f in (paths.conf_dir() / group).glob("*.yaml"))

@@ -36,9 +36,31 @@ def expand_ranges(argv: list[str]) -> list[str]:
     return out
 
 
+_GROUP_CHOICE = re.compile(r"^(?P<group>[a-z_]+)=(?P<options>[\w,]+)$")
+
+
+def check_group_choices(argv: list[str], conf_dir) -> None:
+    """End the program on one line for a ``group=option`` (or a sweep ``group=a,b``) of a config group of
+    ``conf_dir`` that has no such option, naming the file looked for and the known options; Hydra's own message
+    spans a screen of search paths."""
+    for arg in argv:
+        match = _GROUP_CHOICE.match(arg)
+        folder = conf_dir / match["group"] if match else None
+        if folder is None or not folder.is_dir():
+            continue
+        known = sorted(f.stem for f in folder.glob("*.yaml"))
+        for option in match["options"].split(","):
+            if option not in known and option != "null":
+                raise SystemExit(f"error: {match['group']}={option}: no such option "
+                                 f"(conf/{match['group']}/{option}.yaml); known: {', '.join(known)}")
+
+
 def prepare_argv() -> None:
-    """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it."""
+    """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it, and ``check_group_choices``."""
+    from dexvip import paths
+
     sys.argv[1:] = expand_ranges(sys.argv[1:])
+    check_group_choices(sys.argv[1:], paths.conf_dir())
 
 
 def add_override(override: str) -> None:

@@ -100,6 +100,20 @@ def test_a_composer_checkpoint_from_before_the_mjwarp_backend_is_evaluated(train
     assert overall == current
 
 
+def test_objects_evaluates_on_objects_never_trained_on_and_says_which(trained, tmp_path, capsys):
+    """The smoke run trained on mug_standin alone; objects=quick evaluates it on the three quick stand-ins, and
+    the results and the printout name them as never trained on."""
+    quick = ["cup_standin", "door_knob_standin", "light_bulb_standin"]
+    overall = run(evaluate_config(f"checkpoint={trained.checkpoint_path}", f"out_dir={tmp_path}", "objects=quick",
+                                  "episodes_per_object=1", "stability=false"))
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["run"]["objects"] == quick and results["run"]["trained_objects"] == ["mug_standin"]
+    assert results["run"]["unseen_objects"] == quick and overall["episodes"] == 3
+    with open(tmp_path / "episodes.csv") as handle:
+        assert [row["object"] for row in csv.DictReader(handle)] == quick
+    assert f"objects never trained on: {', '.join(quick)}; seen in training: none" in capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_cli_evaluates_a_checkpoint_under_another_noise(trained, tmp_path):
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

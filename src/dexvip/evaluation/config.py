@@ -12,7 +12,7 @@ from typing import Optional
 
 from omegaconf import MISSING
 
-from dexvip.config import EvalConfig, NoiseConfig
+from dexvip.config import EvalConfig, NoiseConfig, ObjectsConfig
 
 
 class PolicyAction(enum.Enum):
@@ -54,6 +54,7 @@ class EvaluateConfig:
     action: PolicyAction = MISSING
     episodes_per_object: Optional[int] = None
     only_objects: list[str] = field(default_factory=list)
+    objects: Optional[ObjectsConfig] = None
     out_dir: Optional[str] = None
     expected_obs: Optional[str] = None
     seed: int = MISSING

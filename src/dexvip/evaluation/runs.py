@@ -23,14 +23,19 @@ from dexvip.evaluation.protocol import EvaluationError, episode_schedule, evalua
 from dexvip.evaluation.robustness import evaluate_robustness
 from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
 from dexvip.evaluation.tables import format_robustness, format_sweep, report_evaluation, summary_line
-from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats
+from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats, with_objects
 from dexvip.evaluation.writers import json_safe, write_evaluation, write_robustness
 from dexvip.validation import check_protocol
 
 
 def run_description(
-    cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None, action: PolicyAction = PolicyAction.mean
+    cfg: DictConfig, noise_name: str, checkpoint: str | None, frames: int | None, action: PolicyAction = PolicyAction.mean,
+    trained_objects: tuple[str, ...] | None = None,
 ) -> dict:
+    """What was evaluated; ``trained_objects``: the run's own objects where ``cfg`` evaluates on others
+    (``objects=<option>``), so the results say which objects the policy never trained on."""
+    objects = list(run_object_names(cfg))
+    trained = objects if trained_objects is None else list(trained_objects)
     return {
         "checkpoint": checkpoint,
         "action": action.value,
@@ -42,7 +47,9 @@ def run_description(
         "trained_noise": cfg.noise.name,
         "seed": int(cfg.seed),
         "frames": frames,
-        "objects": list(run_object_names(cfg)),
+        "objects": objects,
+        "trained_objects": trained,
+        "unseen_objects": [name for name in objects if name not in trained],
         "priors": paths.resolve_in_repo(cfg.priors.path),
     }
 
@@ -57,6 +64,9 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     """Evaluate one checkpoint as configured by ``ecfg`` (``conf/evaluate.yaml``), write and print the results."""
     checkpoint = Path(checkpoint)
     cfg, policy, stats, state = load_policy(checkpoint, ecfg.expected_obs, sample=ecfg.action is PolicyAction.sample)
+    trained_objects = run_object_names(cfg)
+    if ecfg.objects is not None:
+        cfg = with_objects(cfg, ecfg.objects)
     world_cfg = evaluation_world_config(cfg, ecfg.noise)
     # An eval=<option> of the command line replaces the run's whole protocol, its episode count and workers too.
     eval_cfg = ecfg.eval if ecfg.eval is not None else cfg.eval
@@ -72,9 +82,10 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, ecfg.worlds, workers, ecfg.seed,
                                    video, out / "videos")
-    run = run_description(cfg, world_cfg.noise.name, str(checkpoint), int(state.get("frames", 0)), ecfg.action)
+    run = run_description(cfg, world_cfg.noise.name, str(checkpoint), int(state.get("frames", 0)), ecfg.action,
+                          trained_objects)
     write_evaluation(out, evaluation, {**run, "eval_seed": ecfg.seed})
-    report_evaluation(evaluation, out)
+    report_evaluation(evaluation, out, run["unseen_objects"])
     if ecfg.robustness.enabled:
         grid = evaluate_robustness(settings, policy, names, protocol, posture, ecfg, workers)
         write_robustness(out, grid, run)

@@ -6,6 +6,7 @@ the mean ± std over a sweep's runs. Undefined values print as ``nan``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 from dexvip.evaluation.metrics import METRICS
@@ -41,7 +42,12 @@ def speed_line(evaluation: Evaluation) -> str:
             f"({evaluation.worlds} worlds x {evaluation.workers} workers)")
 
 
-def report_evaluation(evaluation: Evaluation, out_dir: Path) -> None:
+def report_evaluation(evaluation: Evaluation, out_dir: Path, unseen_objects: Sequence[str] = ()) -> None:
+    """The per-object table, the speed and where the results are; ``unseen_objects``: those the policy never
+    trained on (``objects=<option>``), named above the table."""
+    if unseen_objects:
+        seen = [name for name in evaluation.per_object if name not in unseen_objects]
+        print(f"objects never trained on: {', '.join(unseen_objects)}; seen in training: {', '.join(seen) or 'none'}")
     print(format_table(evaluation.per_object, evaluation.overall))
     print(speed_line(evaluation))
     print(f"results: {out_dir}")

@@ -46,6 +46,15 @@ def evaluation_world_config(cfg: DictConfig, noise: Any = None) -> DictConfig:
     return copy
 
 
+def with_objects(cfg: DictConfig, objects: Any) -> DictConfig:
+    """A copy of the run's config with another ``objects`` config (``objects=<option>`` of
+    ``python -m dexvip.evaluate``, as ``python -m dexvip.train`` takes it), to evaluate a policy on objects it
+    never trained on."""
+    copy = OmegaConf.create(_container(cfg))
+    copy.objects = _container(objects)
+    return copy
+
+
 @dataclasses.dataclass(frozen=True)
 class WorldSettings:
     """How to build the evaluation worlds: the run's config (a container), normaliser statistics, object

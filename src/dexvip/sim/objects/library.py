@@ -508,6 +508,10 @@ def build(name: str) -> ObjectAsset:
     )
 
 
+# The three real objects the oracle's rules alone lifted most reliably (results/oracle/README.md); the
+# quickstart has not learned on them within its budget (results/quickstart_learning.md).
+QUICK_CONTACTDB = ("door_knob", "apple", "cup")
+
 OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "all": CONTACTDB_OBJECTS + OTHER_OBJECTS,
     "contactdb": CONTACTDB_OBJECTS,
@@ -516,16 +520,17 @@ OBJECT_SETS: dict[str, tuple[str, ...]] = {
     "generated": GENERATED,
     # The quickstart's objects: three stand-ins on which it learns within its budget (results/quickstart_learning.md).
     "quick": ("cup_standin", "door_knob_standin", "light_bulb_standin"),
-    # The three real objects the oracle's rules alone lifted most reliably (results/oracle/README.md); the
-    # quickstart has not learned on them within its budget (results/quickstart_learning.md).
-    "quick_contactdb": ("door_knob", "apple", "cup"),
+    "quick_contactdb": QUICK_CONTACTDB,
+    # The ContactDB objects outside quick_contactdb: objects a policy trained on either quick set never saw.
+    "heldout_contactdb": tuple(name for name in CONTACTDB_OBJECTS if name not in QUICK_CONTACTDB),
     "smoke": ("mug_standin",),
 }
 
 
 def object_set(name: str) -> tuple[str, ...]:
     """Library object names of a named set: all (27: contactdb + others), contactdb (16 real), others (11),
-    standins (16), generated (27: others + standins), quick (3 stand-ins), quick_contactdb (3 real), smoke (1)."""
+    standins (16), generated (27: others + standins), quick (3 stand-ins), quick_contactdb (3 real),
+    heldout_contactdb (the other 13 real), smoke (1)."""
     if name not in OBJECT_SETS:
         raise ObjectError(f"unknown object set '{name}' (known: {', '.join(OBJECT_SETS)})")
     return OBJECT_SETS[name]
