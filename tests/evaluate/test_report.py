@@ -222,6 +222,17 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     # The real smoke run (graff) was evaluated on 2 episodes.
     assert {name: (int(row["seeds"]), int(row["episodes"])) for name, row in summary.items()} == {
         "dexvip": (2, 24), "dexvip (noise heavy)": (2, 24), "touch": (2, 24), "graff": (1, 2)}
+    # Intervals over seeds: dexvip succeeds in every episode of both seeds; under heavy noise each seed in 6 of
+    # its 12, so the seed means agree and only the episodes' resampling widens the interval (IQM: none).
+    results = keyed(table(section(index, "Results"), "method"), "method", "metric")
+    clean, noisy = results["dexvip", "Success"], results["dexvip (noise heavy)", "Success"]
+    assert numbers(clean["mean [CI]"]) == numbers(clean["IQM [CI]"]) == [100.0, 100.0, 100.0]
+    assert (clean["per seed"], int(clean["seeds"]), int(clean["episodes"])) == ("100.0, 100.0", 2, 24)
+    low, high = numbers(noisy["mean [CI]"])[1:]
+    assert numbers(noisy["mean [CI]"])[0] == 50.0 and 15.0 < low < 50.0 < high < 85.0
+    assert numbers(noisy["IQM [CI]"]) == [50.0, 50.0, 50.0] and noisy["per seed"] == "50.0, 50.0"
+    assert numbers(results["dexvip", "Posture"]["mean [CI]"]) == [70.0, 70.0, 70.0]
+    assert ("touch", "Posture") not in results  # no grasp, no Posture
     paired = keyed(table(section(index, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
     # dexvip grasps every episode, touch none: the paired success difference is 100 on all 24 pairs, 2 seeds;
     # Functionality pairs only episodes both methods grasped: none here.

@@ -221,22 +221,6 @@ def aggregate_summaries(summaries: Sequence[Mapping[str, Any]], keys: Sequence[s
     return out
 
 
-def bootstrap_interval(
-    values: Sequence[float], confidence: float, resamples: int, seed: int
-) -> tuple[float, float, float, int]:
-    """Mean of ``values`` with a percentile-bootstrap interval (TorchRL's ``bootstrap_estimate``), and the count."""
-    from torchrl.collectors import bootstrap_estimate
-
-    finite = torch.tensor([float(v) for v in values if v is not None and math.isfinite(float(v))], dtype=torch.float64)
-    if len(finite) == 0:
-        return math.nan, math.nan, math.nan, 0
-    estimate = bootstrap_estimate(
-        finite, statistic="mean", confidence=confidence, num_resamples=resamples,
-        generator=torch.Generator().manual_seed(seed),
-    )
-    return float(estimate["estimate"]), float(estimate["ci_low"]), float(estimate["ci_high"]), len(finite)
-
-
 def paired_difference(
     first: Sequence[float], second: Sequence[float], confidence: float, resamples: int, seed: int
 ) -> dict[str, float | int]:

@@ -1,13 +1,14 @@
-"""The report's Markdown tables: the summary over seeds, bootstrap intervals, per object, paired comparisons and
+"""The report's Markdown tables: the summary over seeds, intervals over seeds, per object, paired comparisons and
 the robustness grid."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from dexvip.evaluation.metrics import METRICS, bootstrap_interval
+from dexvip.evaluation.metrics import METRICS
 from dexvip.reporting.formatting import METRIC_TITLES, fmt, mean_std_text, seeds_text
 from dexvip.reporting.runs import RunData, episode_values, evaluated, group_summary
+from dexvip.reporting.statistics import hierarchical_bootstrap, iqm_over_seeds
 
 
 def summary_table(groups: dict[str, list[RunData]], last_line: str) -> list[str]:
@@ -28,18 +29,27 @@ def summary_table(groups: dict[str, list[RunData]], last_line: str) -> list[str]
 
 
 def interval_table(groups: dict[str, list[RunData]], confidence: float, resamples: int, seed: int) -> list[str]:
-    """Bootstrap intervals of the mean over all episodes of each evaluated group (seeds pooled)."""
-    lines = [f"Bootstrap {confidence:.0%} intervals of the mean over all episodes of a method (seeds pooled; "
-             f"{resamples} resamples):", "",
-             "| method | " + " | ".join(METRIC_TITLES[m] for m in METRICS) + " |", "|" + "---|" * (1 + len(METRICS))]
+    """Per evaluated group and metric: the mean over seeds with its hierarchical-bootstrap interval (seeds, then
+    episodes within a seed), the interquartile mean of the per-seed values with rliable's interval over seeds,
+    and the per-seed values themselves."""
+    lines = [f"{confidence:.0%} intervals that respect seeds ({resamples} resamples): the mean over seeds with a "
+             f"hierarchical bootstrap (seeds, then episodes within each), the interquartile mean (IQM) over seeds "
+             f"with rliable's interval, and each seed's value.", "",
+             "| method | metric | mean [CI] | IQM [CI] | per seed | seeds | episodes |", "|---|---|---|---|---|---|---|"]
     for name, runs in groups.items():
-        if not evaluated(runs):
+        with_episodes = [r for r in evaluated(runs) if r.episodes]
+        if not with_episodes:
             continue
-        cells = []
         for metric in METRICS:
-            mean, low, high, n = bootstrap_interval(episode_values(runs, metric), confidence, resamples, seed)
-            cells.append("–" if n == 0 else f"{mean:.1f} [{low:.1f}, {high:.1f}] (n={n}, {seeds_text(len(evaluated(runs)))})")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+            per_seed = [episode_values([r], metric) for r in with_episodes]
+            mean = hierarchical_bootstrap(per_seed, confidence, resamples, seed)
+            if not mean["seeds"]:
+                continue
+            seed_values = [sum(v) / len(v) for v in per_seed if v]
+            iqm = iqm_over_seeds(seed_values, confidence, resamples, seed)
+            lines.append(f"| {name} | {METRIC_TITLES[metric]} | {mean['mean']:.1f} [{mean['ci_low']:.1f}, "
+                         f"{mean['ci_high']:.1f}] | {iqm['iqm']:.1f} [{iqm['ci_low']:.1f}, {iqm['ci_high']:.1f}] | "
+                         + ", ".join(f"{v:.1f}" for v in seed_values) + f" | {mean['seeds']} | {mean['episodes']} |")
     return lines
 
 
