@@ -234,25 +234,26 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
     assert numbers(results["dexvip", "Posture"]["mean [CI]"]) == [70.0, 70.0, 70.0]
     assert ("touch", "Posture") not in results  # no grasp, no Posture
     paired = keyed(table(section(index, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
-    # dexvip grasps every episode, touch none: the paired success difference is 100 on all 24 pairs, 2 seeds;
+    # dexvip grasps every episode, touch none: the paired success difference is 100 on both seed pairs;
     # Functionality pairs only episodes both methods grasped: none here.
     touch, functionality = paired["touch", "Success"], paired["touch", "Functionality"]
     assert numbers(touch["mean paired difference [95% CI]"]) == [100.0, 100.0, 100.0]
-    assert (float(touch["P(improvement)"]), int(touch["pairs"]), int(touch["seeds"])) == (1.0, 24, 2)
+    assert (float(touch["P(improvement)"]), int(touch["pairs"]), int(touch["seeds"])) == (1.0, 2, 2)
     assert numbers(functionality["mean paired difference [95% CI]"] + functionality["P(improvement)"]) == []
     assert (int(functionality["pairs"]), int(functionality["seeds"])) == (0, 2)
-    # The real run ran 2 mug episodes, at 0 and 180 degrees: they pair with dexvip's episodes at those yaws.
-    assert (int(paired["graff", "Success"]["pairs"]), int(paired["graff", "Success"]["seeds"])) == (2, 1)
+    # The real run ran 2 mug episodes, at 0 and 180 degrees: its seed pairs with dexvip's first on those yaws.
+    assert (int(paired["graff", "Success"]["pairs"]), int(paired["graff", "Success"]["seeds"])) == (1, 1)
     # Each grasp of the made-up runs ends 2 cm from the affordance region.
     dexvip = keyed(table(section(index, "Questions"), "Functionality"), "Functionality")["dexvip"]
     assert numbers(dexvip["mean ± std over seeds"]) == [100.0, 0.0, 2]
     assert numbers(dexvip["hand–affordance distance of the grasps (median)"]) == [2.0, 24]
     # Comparisons stay within one noise setting; the question on noise pairs the noisy runs with the noise-free:
-    # 6 of 12 episodes a seed succeed under noise, all 12 without (ties half: 6 of 24 pairs).
+    # 6 of 12 episodes a seed succeed under noise, all 12 without.
     assert "dexvip (noise heavy)" not in {other for other, _ in paired}
     under_noise = questions(index)["Under noise"]
-    # noisy 50 ± 0 (2 seeds), noise-free 100 ± 0 (2 seeds), ratio 0.5; P(improvement) 0.25 over 24 pairs, 2 seeds
-    assert numbers(statement(under_noise)) == [50.0, 0.0, 2, 100.0, 0.0, 2, 0.5, 0.25, 24, 2]
+    # noisy 50 ± 0 (2 seeds), noise-free 100 ± 0 (2 seeds), ratio 0.5; P(improvement) 0 over 2 seed pairs (each
+    # noisy seed's 50 below its noise-free seed's 100)
+    assert numbers(statement(under_noise)) == [50.0, 0.0, 2, 100.0, 0.0, 2, 0.5, 0.0, 2, 2]
     assert verdicts(under_noise) == ["dexvip (noise heavy): no, lower"]
     per_object = keyed(table_after(section(index, "Per object"), "**dexvip** ("), "object")
     assert {name: int(row["episodes (all seeds)"]) for name, row in per_object.items()} == {"mug_standin": 12,
@@ -317,7 +318,7 @@ def test_a_variant_is_its_own_group(compared, tmp_path):
     # The variant is compared with dexvip as a method of its own: dexvip grasps the 12 pairs the variant does not.
     paired = keyed(table(section(report, "Paired comparisons"), "dexvip vs"), "dexvip vs", "metric")
     variant = paired["dexvip (reward aff_touch)", "Success"]
-    assert numbers(variant["mean paired difference [95% CI]"])[0] == 50.0 and int(variant["pairs"]) == 24
+    assert numbers(variant["mean paired difference [95% CI]"])[0] == 50.0 and int(variant["pairs"]) == 2
     _, rows = summary_csv(tmp_path / "report" / "summary.csv")
     assert {(r["method"], r["reward"], r["noise"]): (int(r["seeds"]), int(r["episodes"]), float(r["success_mean"]),
                                                      float(r["success_std"])) for r in rows} == {
@@ -332,11 +333,11 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
     assert report.index("## Summary") < report.index("## Questions") < report.index("![")
     asked = questions(report)
     against_graff, against_noprior = statement(asked["Posture"]).removesuffix(".").split("; ")
-    assert numbers(against_graff) == [1.0, 10.0, 10.0, 10.0, 24, 2]  # P(improvement), difference [CI], pairs, seeds
+    assert numbers(against_graff) == [1.0, 10.0, 10.0, 10.0, 2, 2]  # P(improvement), difference [CI], pairs, seeds
     assert against_noprior.endswith(": n/a (no noprior runs)")
     assert verdicts(asked["Posture"]) == ["against graff: yes", "against noprior: cannot be told (no noprior runs)"]
-    # dexvip 100 ± 0 (2 seeds) vs graff 0 ± 0 (2 seeds); P(improvement) 1 over 24 pairs, 2 seeds
-    assert numbers(statement(asked["Success"])) == [100.0, 0.0, 2, 0.0, 0.0, 2, 1.0, 24, 2]
+    # dexvip 100 ± 0 (2 seeds) vs graff 0 ± 0 (2 seeds); P(improvement) 1 over 2 seed pairs
+    assert numbers(statement(asked["Success"])) == [100.0, 0.0, 2, 0.0, 0.0, 2, 1.0, 2, 2]
     assert verdicts(asked["Success"]) == ["yes, higher"]
     # write_run's training (5000 frames) is one window, and graff's success there is 0.
     assert numbers(statement(asked["Speed of learning"])) == [100, 0.0]  # its window's end (k frames), its success

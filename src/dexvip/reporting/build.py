@@ -130,7 +130,7 @@ def build_report(rcfg: ReportConfig) -> Path:
     lines = ["# dexvip report", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}; reference method "
              f"{reference}.", "", "## Summary", "",
              f"Mean ± std over the evaluated seeds of each group (episode reward: the mean return of an evaluation "
-             f"episode). Last line: the probability that {reference} does better than {BASELINE} on a paired episode "
+             f"episode). Last line: the probability that {reference} does better than {BASELINE} on a seed pair "
              f"(ties half), on Posture and Success (Paired comparisons below).", ""]
     lines += summary_table(groups, headline(comparisons, reference))
     lines += ["", "## Questions", ""] + questions(groups, comparisons, reference, conf, resamples, seed)
@@ -145,9 +145,10 @@ def build_report(rcfg: ReportConfig) -> Path:
             lines += per_object_table(name, group) + [""]
     lines += ["## Paired comparisons", ""]
     if comparisons:
-        lines += [f"Differences {reference} − other over paired episodes (same seed rank, object and yaw; "
-                  f"Functionality and Posture: episodes both grasped), bootstrap {conf:.0%} interval "
-                  f"({resamples} resamples) and probability that {reference} does better on a pair (ties half).", ""]
+        lines += [f"Differences {reference} − other over seed pairs (the runs of the same seed rank, each scored "
+                  f"over the episodes both ran: same object and yaw; Functionality and Posture: episodes both "
+                  f"grasped), bootstrap {conf:.0%} interval over the pairs ({resamples} resamples) and probability "
+                  f"that {reference} does better on a seed pair (ties half).", ""]
         lines += comparison_table(comparisons, conf)
     else:
         lines.append(f"No other method evaluated under the noise of '{reference}'.")

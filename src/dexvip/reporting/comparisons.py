@@ -1,5 +1,8 @@
-"""Paired comparisons of two groups: episodes of the same seed rank, object and yaw, so that they differ only by
-the method; the bootstrap interval of the mean paired difference and the probability of improvement."""
+"""Paired comparisons of two groups, paired by seed: a seed's runs of the two methods are one pair, scored on the
+episodes both ran (same object and yaw, so that they differ only by the method); the bootstrap interval of the
+mean paired difference over seeds and the probability of improvement (the share of seed pairs the first method
+wins). A training run, not an episode, is the unit of replication: pooled episodes would count one seed's luck
+as many draws."""
 
 from __future__ import annotations
 
@@ -18,27 +21,25 @@ def _condition(row: dict) -> tuple[str, float]:
 
 
 def paired_values(first: Sequence[RunData], second: Sequence[RunData], metric: str) -> tuple[list, list, int]:
-    """Values of the episodes both groups ran (same seed rank, object and yaw), where both are defined; and
-    the number of seed pairs."""
+    """Per seed pair (the runs of the same seed rank), each group's mean over the episodes both ran (same object
+    and yaw) where both are defined; a pair with no such episode is left out. Also the number of seed pairs."""
     a_runs, b_runs = [r for r in evaluated(first) if r.episodes], [r for r in evaluated(second) if r.episodes]
-    a_values, b_values = [], []
+    a_means, b_means = [], []
     for a, b in zip(a_runs, b_runs):
         b_rows = {_condition(row): row for row in b.episodes}
-        for row in a.episodes:
-            other = b_rows.get(_condition(row))
-            if other is None:
-                continue
-            va, vb = episode_value(row, metric), episode_value(other, metric)
-            if va is not None and vb is not None:
-                a_values.append(va)
-                b_values.append(vb)
-    return a_values, b_values, min(len(a_runs), len(b_runs))
+        pairs = [(episode_value(row, metric), episode_value(other, metric)) for row in a.episodes
+                 if (other := b_rows.get(_condition(row))) is not None]
+        pairs = [(va, vb) for va, vb in pairs if va is not None and vb is not None]
+        if pairs:
+            a_means.append(sum(va for va, _ in pairs) / len(pairs))
+            b_means.append(sum(vb for _, vb in pairs) / len(pairs))
+    return a_means, b_means, min(len(a_runs), len(b_runs))
 
 
 def compare_groups(first: Sequence[RunData], second: Sequence[RunData], metric: str, confidence: float,
                    resamples: int, seed: int) -> dict:
-    """``paired_difference`` of ``first`` − ``second`` on ``metric`` over their paired episodes, with the number of
-    seed pairs behind it."""
+    """``paired_difference`` of ``first`` − ``second`` on ``metric`` over their seed pairs (``pairs``: those with
+    an episode both ran and scored), with the number of seed pairs behind it."""
     a_values, b_values, seeds = paired_values(first, second, metric)
     return {"metric": metric, "seeds": seeds, **paired_difference(a_values, b_values, confidence, resamples, seed)}
 

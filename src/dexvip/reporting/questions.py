@@ -72,7 +72,7 @@ def _verdict(row: dict | None, higher: str = "yes") -> str | None:
 
 def _at_least(row: dict) -> str:
     """``_verdict`` for "at least as high": an interval holding 0 is a yes."""
-    verdict = _verdict(row, "yes, higher") or "cannot be told (no paired episodes)"
+    verdict = _verdict(row, "yes, higher") or "cannot be told (no seed pair with an episode both ran)"
     return "yes, as high (the interval of the paired difference holds 0)" if verdict.startswith("not shown") else verdict
 
 
@@ -274,9 +274,10 @@ def questions(groups: dict[str, list[RunData]], rows: Sequence[dict], reference:
     """The paper's claims answered from these runs: Posture, Success, speed of learning, success under noise,
     Functionality."""
     comparisons = functionality_comparisons(groups, confidence, resamples, seed)
-    return [f"Paired comparisons over episodes of the same seed rank, object and yaw (Functionality and Posture: the "
-            f"episodes both grasped); P(improvement): the share of pairs the first does better on (ties half); "
-            f"bootstrap {confidence:.0%} intervals.", "",
+    return [f"Paired comparisons over seeds: a pair is the two methods' runs of the same seed rank, each scored by "
+            f"its mean over the episodes both ran (same object and yaw; Functionality and Posture: the episodes both "
+            f"grasped); P(improvement): the share of seed pairs the first does better on (ties half); bootstrap "
+            f"{confidence:.0%} intervals over seed pairs.", "",
             f"- {posture_answer(groups, rows, reference)}",
             f"- {success_answer(groups, rows, reference)}",
             f"- {speed_answer(groups, reference)}",
