@@ -176,7 +176,8 @@ class RewardConfig:
     com: float = 0.0
     lift: float = 0.0
     lift_height: float = 0.1
-    # The fraction of R_lift paid while the grasping hand also touches the table (1: as off it; 0: a lift only).
+    # The fraction of R_lift (and of R_aff's grasp bonus) paid while the grasping hand also touches the table
+    # (1: as off it; 0: a lift only).
     lift_on_table: float = 1.0
     # From this many training frames on (null: from the first); before them R_lift is paid in full on the table.
     lift_on_table_from: Optional[int] = None

@@ -21,6 +21,10 @@ def _on_table(env) -> float:
     return env.base_env.reward_function.term("lift").on_table
 
 
+def _bonus_on_table(env) -> float:
+    return env.base_env.reward_function.term("aff").grasp_bonus_on_table
+
+
 def _step(env, steps: int) -> None:
     td = env.reset()
     for _ in range(steps):
@@ -32,12 +36,12 @@ def _step(env, steps: int) -> None:
 def test_r_lift_is_paid_in_full_on_the_table_until_the_frame_then_at_its_fraction_and_a_resume_keeps_it():
     # One collector process of WORLDS worlds (smoke: one process): a step is WORLDS training frames.
     cfg = compose_config("experiment=smoke", "shaping=cpu", "collector.workers=1", "reward.lift_on_table=0.25",
-                         f"reward.lift_on_table_from={5 * WORLDS}")
+                         f"reward.lift_on_table_from={5 * WORLDS}", "reward.aff_grasp_bonus=20")
     env = make_env(cfg, WORLDS, seed=0, normalize=True)
     _step(env, 4)
-    assert _on_table(env) == 1.0
+    assert _on_table(env) == 1.0 and _bonus_on_table(env) == 1.0
     _step(env, 1)
-    assert _switch(env).steps == 5 and _on_table(env) == 0.25
+    assert _switch(env).steps == 5 and _on_table(env) == 0.25 and _bonus_on_table(env) == 0.25
     # The step count is in the env's state (checkpoints): a resumed env pays at the fraction from its first reset.
     resumed = make_env(cfg, WORLDS, seed=1, normalize=True, transform_state=env.transform.state_dict())
     _step(resumed, 0)

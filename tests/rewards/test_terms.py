@@ -176,6 +176,15 @@ def test_affordance_grasp_bonus_pays_a_grasp_more_the_nearer_it_sits_to_the_regi
     assert extra[0.05] == pytest.approx(20.0 * np.exp(-1.0)) and extra[0.09] == pytest.approx(20.0 * np.exp(-3.0))
 
 
+def test_affordance_grasp_bonus_pays_its_on_table_fraction_while_the_hand_touches_the_table():
+    bonus = AffordanceReward(threshold=0.0, grasp_bonus=20.0, grasp_bonus_on_table=0.25)
+    plain = AffordanceReward(threshold=0.0)
+    near = dict(aff_points=np.zeros((20, 3)), hand_points=np.full((10, 3), 0.01), grasped=True)
+    lifted, propped = quantities(lifted=True, **near), quantities(lifted=False, hand_table_contact=True, **near)
+    assert bonus(lifted) - plain(lifted) == pytest.approx(20.0)
+    assert bonus(propped) - plain(propped) == pytest.approx(5.0)
+
+
 def test_reach_reward_is_flat_within_its_radius_and_minus_the_excess_beyond():
     com = np.array([0.0, 0.0, 0.05])
     at = lambda d: quantities(object_com=com, hand_points=np.tile(com + [0.0, d, 0.0], (10, 1)))  # noqa: E731
@@ -197,7 +206,8 @@ def test_a_batch_gives_every_world_the_values_it_gets_alone():
     objects' target poses), every world gets the value it gets in a batch of its own."""
     terms = [
         (1.0, SuccessReward()), (0.5, AffordanceReward(threshold=0.002, distance_cap=0.3, grasped_scale=3.0)),
-        (0.5, AffordanceReward(threshold=0.0, grasp_bonus=2.0, grasp_falloff=0.05, name="aff_bonus")),
+        (0.5, AffordanceReward(threshold=0.0, grasp_bonus=2.0, grasp_falloff=0.05, grasp_bonus_on_table=0.5,
+                               name="aff_bonus")),
         (0.3, TouchReward(0.3)), (0.2, ComReward()), (0.4, LiftReward(0.1)),
         (0.4, LiftReward(0.1, on_table=0.5, name="lift_on_table")), (0.1, TablePenalty()),
         (0.1, TablePenalty(while_grasped=True, name="scoop")), (0.6, ReachReward(0.1)),

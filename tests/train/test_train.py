@@ -140,11 +140,14 @@ def test_the_run_header_says_from_which_frame_r_lift_pays_less_on_the_table(capl
 
 
 @pytest.mark.parametrize("method, shown", [("dexvip", True), ("touch", False)])
-def test_the_run_header_names_r_aff_s_grasp_bonus_where_the_method_has_r_aff(caplog, method, shown):
-    cfg = compose_config("experiment=quickstart", f"method={method}", "reward.aff_grasp_bonus=20")
+@pytest.mark.parametrize("on_table", ["1", "0"])
+def test_the_run_header_names_r_aff_s_grasp_bonus_where_the_method_has_r_aff(caplog, method, shown, on_table):
+    cfg = compose_config("experiment=quickstart", f"method={method}", "reward.aff_grasp_bonus=20",
+                         f"reward.lift_on_table={on_table}")
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(describe_run(cfg, "quickstart"))
     assert ("+20 while grasped within 0.03 m of the region (falloff 0.02 m)" in caplog.text) is shown
+    assert ("on the table as R_lift" in caplog.text) is (shown and on_table == "0")
 
 
 def test_the_run_header_names_the_command_line_overrides(caplog):

@@ -1,4 +1,5 @@
-"""R_lift's pay for a hand on the table over training (``reward.lift_on_table_from``).
+"""R_lift's pay for a hand on the table over training (``reward.lift_on_table_from``), and R_aff's grasp bonus's
+with it.
 
 A policy finds its first grasps with the hand on the table (a prop), paid by R_lift in full; paid less there
 from the first frame, two seeds never grasped, and paid in full throughout, two of four seeds kept the prop
@@ -15,7 +16,8 @@ from torchrl.envs.transforms import Transform
 
 class LiftOnTableSwitch(Transform):
     """R_lift in full while the grasping hand touches the table until ``from_frames`` training frames, then at
-    ``fraction``: sets the ``on_table`` of the base env's ``lift`` term. It counts the env's steps (a
+    ``fraction``: sets the ``on_table`` of the base env's ``lift`` term, and the ``grasp_bonus_on_table`` of
+    its ``aff`` term where it has one (the grasp's pay on the table, one rule for both). It counts the env's steps (a
     persistent buffer, so checkpoints hold it and a resumed run switches at the same frame); a step of this
     process's env is ``frames_per_step`` training frames. A step's reward uses the value set after the step
     before it."""
@@ -34,7 +36,10 @@ class LiftOnTableSwitch(Transform):
     def _set_pay(self) -> None:
         value = self.paid_on_table
         if value != self._applied:
-            self.parent.base_env.reward_function.set_term("lift", on_table=value)
+            reward = self.parent.base_env.reward_function
+            reward.set_term("lift", on_table=value)
+            if "aff" in reward.term_names:
+                reward.set_term("aff", grasp_bonus_on_table=value)
             self._applied = value
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

@@ -27,7 +27,7 @@ __all__ = [
 
 def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | None) -> RewardFunction:
     """The reward of a ``reward`` config (weights ``succ``, ``aff``, ``pose``, ``touch``, ``com``,
-    ``lift``, ``table``, ``reach``; ``lift_height`` and ``lift_on_table`` for R_lift, ``table_while_grasped`` for R_table, ``reach_radius`` for R_reach).
+    ``lift``, ``table``, ``reach``; ``lift_height`` and ``lift_on_table`` for R_lift (and R_aff's grasp bonus), ``table_while_grasped`` for R_table, ``reach_radius`` for R_reach).
 
     ``target_pose(object_name) -> (30,)`` comes from the priors file; it is needed only when ``pose`` ≠ 0.
     """
@@ -36,7 +36,8 @@ def make_reward_function(reward_cfg, target_pose: Callable[[str], np.ndarray] | 
         (reward_cfg.aff, AffordanceReward(threshold=reward_cfg.aff_threshold, distance_cap=reward_cfg.aff_distance_cap,
                                           grasped_scale=reward_cfg.aff_grasped_scale,
                                           grasp_bonus=reward_cfg.aff_grasp_bonus, grasp_radius=reward_cfg.aff_grasp_radius,
-                                          grasp_falloff=reward_cfg.aff_grasp_falloff)),
+                                          grasp_falloff=reward_cfg.aff_grasp_falloff,
+                                          grasp_bonus_on_table=float(reward_cfg.lift_on_table))),
         (reward_cfg.touch, TouchReward(fraction=reward_cfg.touch_fraction_threshold)),
         (reward_cfg.com, ComReward()),
         (reward_cfg.lift, LiftReward(height=reward_cfg.lift_height, on_table=float(reward_cfg.lift_on_table))),

@@ -89,6 +89,9 @@ class AffordanceReward(RewardTerm):
     distance to the nearest affordance point (the quantity Functionality compares with its threshold). A
     penalty scaled while grasped charges a grasp for being held at all; the bonus pays it, more the nearer
     it sits to the region, so it adds to what leads a policy to grasp instead of taking from it.
+    ``grasp_bonus_on_table``: the fraction of the bonus paid while the hand also touches the table (not
+    ``StepQuantities.lifted``), R_lift's ``on_table``: paid in full there, the bonus pays a prop as much as a
+    lift, and a seed that props keeps propping.
     """
 
     threshold: float
@@ -97,6 +100,7 @@ class AffordanceReward(RewardTerm):
     grasp_bonus: float = 0.0
     grasp_radius: float = 0.03
     grasp_falloff: float = 0.02
+    grasp_bonus_on_table: float = 1.0
     name: str = "aff"
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
@@ -107,7 +111,8 @@ class AffordanceReward(RewardTerm):
             return value
         mean_distance = q.hand_aff_dist.amin(dim=2).mean(dim=1)
         nearness = torch.exp(-(mean_distance - self.grasp_radius).clamp(min=0.0) / self.grasp_falloff)
-        return value + self.grasp_bonus * nearness * q.grasped.to(value.dtype)
+        paid = torch.where(q.lifted, 1.0, self.grasp_bonus_on_table) * q.grasped.to(value.dtype)
+        return value + self.grasp_bonus * nearness * paid
 
 
 @dataclasses.dataclass(frozen=True)

@@ -130,6 +130,8 @@ def log_run_header(run: dict) -> None:
     if run["aff_grasp_bonus"]:
         grasped += ", +{bonus:g} while grasped within {radius_m:g} m of the region (falloff {falloff_m:g} m)".format(
             **run["aff_grasp_bonus"])
+        if run["lift_on_table"] != 1:
+            grasped += ", on the table as R_lift"
     log.info("reward: %s; touch gate %g of the sensors (R_touch, R_pose); R_aff distance cap %s m%s; shaping=%s",
              weights, run["touch_gate"], run["aff_distance_cap_m"], grasped, run["shaping"])
     noise = run["noise"]
