@@ -9,7 +9,8 @@
 # - relative actions: each action moves the actuator targets by a small step, so the policy's Gaussian
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;
-# - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift, R_table, R_reach and a 10% touch gate;
+# - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift (paid with the hand on the table
+#   until 1.0M frames, then for a lift only), R_table, R_reach and a 10% touch gate;
 # - noise_schedule=success_every_object_deadline (conf/noise_schedule/success_every_object_deadline.yaml):
 #   under noise=light or heavy, the noise starts once the policy grasps every object, and over 1.0-1.2M frames
 #   at the latest (noise_schedule=full: the paper's, from the first frame);

@@ -3,6 +3,11 @@
 # touch gate after the method has chosen its reward, so method=graff under it is GRAFF's reward plus these.
 # - R_lift (weight 20): pays for every centimetre the grasped object rises; R_succ pays as much for an
 #   object scooped onto fingers lying on the table as for one held in the air.
+#   Paid in full until 1.0M training frames, then only while the hand is off the table (lift_on_table,
+#   lift_on_table_from): a policy finds its first grasps with the hand propped on the table, and paid less
+#   there from the first frame, one of two seeds never grasped; paid in full throughout, two of three seeds
+#   kept the prop. Over seeds 0-2 the switch changed lift by +0.0, +66.7, +65.0 and success by +0.0, +0.0,
+#   +1.7 (results/learning).
 # - R_table (weight 1): -1 while the hand touches the table, a local optimum of R_aff and R_touch.
 # - R_reach (weight 1): minus how far (m) the hand is beyond 10 cm of the object's centre of mass. Without it a
 #   success-only reward (noprior, dapg) and R_touch pay a hand that leaves as much as one that hovers by the
@@ -14,6 +19,8 @@ shaping:
   name: cpu
 reward:
   lift: 20.0
+  lift_on_table: 0.0
+  lift_on_table_from: 1000000
   table: 1.0
   reach: 1.0
   reach_radius: 0.1

@@ -54,6 +54,7 @@ def test_without_training_frames_or_a_frame_r_lift_is_paid_as_the_config_says():
             if isinstance(t, LiftOnTableSwitch)]
     # Evaluation builds its transforms without training frames: the term's own fraction, no switch.
     assert not [t for t in make_env_transforms(cfg, normalize=False) if isinstance(t, LiftOnTableSwitch)]
-    assert not [t for t in make_env_transforms(compose_config("experiment=smoke", "shaping=cpu", "reward.lift_on_table=0.25"),
+    assert not [t for t in make_env_transforms(compose_config("experiment=smoke", "shaping=cpu", "reward.lift_on_table=0.25",
+                                                              "reward.lift_on_table_from=null"),
                                                normalize=False, training_frames_per_step=WORLDS)
                 if isinstance(t, LiftOnTableSwitch)]

@@ -75,10 +75,10 @@ def test_the_check_fails_a_shaping_under_which_leaving_pays_as_much_as_hovering(
 
 
 def test_only_the_table_penalty_or_a_lift_paid_less_on_the_table_tells_a_prop_from_a_lift(runs):
-    """R_lift paid in full while grasped pays a hand propped on the table as much as a lift: without R_table
-    the prop ties the grasp, and R_lift paid at half with the hand on the table (reward.lift_on_table)
-    restores the order."""
-    tied = _returns(["method=dexvip", "reward.table=0"], runs)
+    """R_lift paid in full while grasped (the CPU shaping's first 1.0M frames) pays a hand propped on the
+    table as much as a lift: without R_table the prop ties the grasp, and R_lift paid at half with the hand on
+    the table (reward.lift_on_table) restores the order."""
+    tied = _returns(["method=dexvip", "reward.table=0", "reward.lift_on_table=1"], runs)
     assert all("grasp <= prop" in violations(r) for r in tied.values()), tied
     mended = _returns(["method=dexvip", "reward.table=0", "reward.lift_on_table=0.5"], runs)
     assert all(violations(r) == [] for r in mended.values()), mended

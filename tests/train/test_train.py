@@ -120,7 +120,7 @@ def test_a_scheduled_learning_rate_is_what_the_updates_use(tmp_path):
 
 @pytest.mark.parametrize("key, value, default, phrase", [
     ("table_while_grasped", "true", "false", "table 1 (while grasped)"),
-    ("lift_on_table", "0.5", "1", "lift 20 (x0.5 with the hand on the table)")])
+    ("lift_on_table", "0.5", "1", "lift 20 (x0.5 with the hand on the table from 1000000 frames)")])
 @pytest.mark.parametrize("on", [False, True])
 def test_the_run_header_says_when_r_table_and_r_lift_are_paid(caplog, key, value, default, phrase, on):
     cfg = compose_config("experiment=quickstart", f"reward.{key}={value if on else default}")
