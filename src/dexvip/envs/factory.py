@@ -150,8 +150,8 @@ def make_env_transforms(
     training_objects: int | None = None,
 ) -> Compose:
     """The transforms ``make_env`` puts on its base env (the object sampling of ``object_sampling``, noise-free
-    copies for a true-state critic, noise, R_lift's pay on the table over training, normalisation, episode
-    reward and length), for envs built around ``make_base_env`` directly (evaluation: rescaled or reweighted
+    copies for a true-state critic, noise, normalisation, episode reward and length, R_lift's pay on the table
+    over training), for envs built around ``make_base_env`` directly (evaluation: rescaled or reweighted
     objects, in process). A training env passes ``training_frames_per_step`` (training frames per step of this
     env), which ``noise.ramp_frames``, ``reward.lift_on_table_from`` and
     ``collector.normalize_observations_until`` count in, and ``training_objects`` (its object count); without
@@ -165,9 +165,6 @@ def make_env_transforms(
     transforms += [true_state_copy(copied)] if copied else []
     transforms += make_noise_transforms(cfg.noise, obs=cfg.obs.name, frames_per_step=training_frames_per_step,
                                         success_window=cfg.eval.success_window, objects=training_objects)
-    if cfg.reward.lift and cfg.reward.lift_on_table_from is not None and training_frames_per_step is not None:
-        transforms.append(LiftOnTableSwitch(cfg.reward.lift_on_table_from, training_frames_per_step,
-                                            cfg.reward.lift_on_table))
     if normalize:
         # One set of statistics for all worlds (averaged over the batch): each world sees the same
         # distribution, and the statistics then fit an env of any batch size (evaluation). A noise-free copy
@@ -178,4 +175,8 @@ def make_env_transforms(
         transforms.append(HeldVecNorm(in_keys=keys, decay=0.9999, eps=1e-4, reduce_batch_dims=True, hold_after=hold))
     # The episode reward is summed before scaling: logs and metrics read the reward as defined.
     transforms += [RewardSum(), StepCounter(), RewardScaling(loc=0.0, scale=cfg.agent.ppo.reward_scale)]
+    # Last, so that the transforms before it keep their places in a checkpoint from a run without it.
+    if cfg.reward.lift and cfg.reward.lift_on_table_from is not None and training_frames_per_step is not None:
+        transforms.append(LiftOnTableSwitch(cfg.reward.lift_on_table_from, training_frames_per_step,
+                                            cfg.reward.lift_on_table))
     return Compose(*transforms)
