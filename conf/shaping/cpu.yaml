@@ -7,7 +7,8 @@
 #   lift_on_table_from): a policy finds its first grasps with the hand propped on the table, and paid less
 #   there from the first frame, one of two seeds never grasped; paid in full throughout, two of three seeds
 #   kept the prop. Over seeds 0-2 the switch changed lift by +0.0, +66.7, +65.0 and success by +0.0, +0.0,
-#   +1.7 (results/learning).
+#   +1.7; seed 3, whose first grasps came at 1.5M frames without it, grasped nothing under it (26.7 -> 0.0)
+#   (results/learning).
 # - R_table (weight 1): -1 while the hand touches the table, a local optimum of R_aff and R_touch.
 # - R_reach (weight 1): minus how far (m) the hand is beyond 10 cm of the object's centre of mass. Without it a
 #   success-only reward (noprior, dapg) and R_touch pay a hand that leaves as much as one that hovers by the
