@@ -47,6 +47,12 @@ def chamfer_from_distances(distances: torch.Tensor, cap: float | None = None) ->
     return (nearest * nearest).sum(dim=1)
 
 
+def grasp_pay(q: BatchQuantities, on_table: float) -> torch.Tensor:
+    """The share of a grasp's pay (R_lift, R_aff's grasp bonus) per world: 1 for a lift, ``on_table`` while the
+    grasping hand also touches the table, 0 without a grasp."""
+    return torch.where(q.lifted, 1.0, on_table) * q.grasped.to(q.touch_fraction.dtype)
+
+
 class RewardTerm:
     """A reward term: ``batched`` is its rule; calling it on one world's quantities runs that rule on a batch
     of one (float64, on the CPU)."""
@@ -111,8 +117,7 @@ class AffordanceReward(RewardTerm):
             return value
         mean_distance = q.hand_aff_dist.amin(dim=2).mean(dim=1)
         nearness = torch.exp(-(mean_distance - self.grasp_radius).clamp(min=0.0) / self.grasp_falloff)
-        paid = torch.where(q.lifted, 1.0, self.grasp_bonus_on_table) * q.grasped.to(value.dtype)
-        return value + self.grasp_bonus * nearness * paid
+        return value + self.grasp_bonus * nearness * grasp_pay(q, self.grasp_bonus_on_table)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,9 +165,7 @@ class LiftReward(RewardTerm):
     name: str = "lift"
 
     def batched(self, q: BatchQuantities) -> torch.Tensor:
-        height = (q.object_lift / self.height).clamp(0.0, 1.0)
-        paid = torch.where(q.lifted, 1.0, self.on_table) * q.grasped.to(height.dtype)
-        return paid * height
+        return grasp_pay(q, self.on_table) * (q.object_lift / self.height).clamp(0.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
