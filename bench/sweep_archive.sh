@@ -1,4 +1,4 @@
-# Sourced by the resumable sweeps (bench/cpu_compare.sh, bench/noise_seeds.sh): one Hydra multirun job at a
+# Sourced by the resumable sweeps (bench/compare.sh, bench/noise_seeds.sh): one Hydra multirun job at a
 # time, each evaluated run archived at once (the run without its checkpoints and logger copies: what the
 # reports and bench/learning_table.py read); a sweep starts by restoring the archive, and an archived run is
 # skipped (its summary marks it done), so a sweep whose run folders were lost still completes where the archive

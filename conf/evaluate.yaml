@@ -9,11 +9,13 @@ defaults:
   # (select a group before overriding one of its fields: eval=paper eval.success_window=40).
   - eval: null
   # null: the run's own objects; a conf/objects option (objects=heldout_contactdb: the ContactDB objects
-  # outside quick_contactdb) evaluates on that set instead, and the results name the objects never trained on.
+  # outside quick_contactdb) evaluates on that set instead, into <run>/eval-<set>, and the results name the
+  # objects never trained on.
   - objects: null
   - _self_
 
-# One checkpoint, or a sweep dir whose every */checkpoints/last.pt is evaluated.
+# One checkpoint, or a sweep dir whose every run is evaluated: the checkpoint its evaluation after training chose
+# (<run>/eval/selection.json), else its checkpoints/last.pt.
 checkpoint: null
 sweep: null
 # The trained actor's action: mean (its Gaussian's mean, the deterministic policy) or sample (drawn from the
@@ -23,7 +25,7 @@ action: mean
 episodes_per_object: null
 # Evaluate only these objects of the run's set (empty: all).
 only_objects: []
-# null: <run>/eval beside the checkpoint's run dir.
+# null: <run>/eval beside the checkpoint's run dir (<run>/eval-<set> with objects=<option>).
 out_dir: null
 # Refuse a checkpoint trained with another observation setup (state|visual); null accepts any.
 expected_obs: null

@@ -128,22 +128,16 @@ def test_the_quickstart_evaluates_the_best_of_its_last_three_checkpoints():
     assert (paper.checkpoints_kept, paper.eval.select_from) == (0, 1)
 
 
-def test_the_comparison_preset_is_the_quickstart_with_its_budget_and_evaluation():
-    quick = compose_config("experiment=quickstart", "method=graff")
-    compare = compose_config("experiment=cpu_compare", "method=graff")
-    assert compare.reward == quick.reward and compare.env == quick.env
-    # The comparison keeps the paper's critic and update, as its protocol was fixed.
-    assert compare.critic.name == "paper"
-    assert compare.agent == compose_config("method=graff", "critic=paper", "agent.ppo.lr_schedule=constant").agent
-    assert compare.collector.normalize_observations_until is None
-    assert compare.objects == quick.objects and compare.shaping == quick.shaping
-    # The comparison keeps the paper's full noise from the first frame, as its protocol was fixed.
-    schedule = {"ramp_success": None, "ramp_success_every_object": False, "ramp_success_deadline": None}
-    assert compare.noise.ramp_success is None and {**compare.noise, **schedule} == {**quick.noise, **schedule}
-    assert (compare.collector.workers, compare.collector.worlds_per_worker) == (2, 10)
-    assert compare.collector.total_frames == 1_200_000 and compare.resume == "auto"
-    assert (compare.checkpoint_interval, compare.checkpoints_kept, compare.eval.select_from) == (100_000, 3, 3)
-    assert compare.eval.after_training_episodes_per_object >= 20
+def test_the_comparison_preset_trains_as_the_main_job_and_only_resumes_and_evaluates_longer():
+    from omegaconf import OmegaConf
+
+    for method in ("graff", "dapg"):
+        quick = _leaves(OmegaConf.to_container(compose_config("experiment=quickstart", f"method={method}"), resolve=True))
+        compare = _leaves(OmegaConf.to_container(compose_config("experiment=compare", f"method={method}"), resolve=True))
+        changed = {key: (quick.get(key), compare.get(key)) for key in quick.keys() | compare.keys()
+                   if quick.get(key) != compare.get(key)}
+        assert changed == {"resume": (False, "auto"), "eval.after_training_episodes_per_object": (4, 20)}, method
+    assert compose_config("experiment=compare").eval.selection_episodes_per_object == 10
 
 
 def _leaves(node, prefix=""):

@@ -50,6 +50,7 @@ def test_evaluate_trainer_writes_results_and_prints_the_summary_line(trained, ev
     results = json.loads((trained.run_dir / "eval" / "results.json").read_text())
     assert results["run"]["method"] == "graff" and results["run"]["frames"] == trained.frames
     assert results["run"]["action"] == "mean"
+    assert results["run"]["noise_schedule"] == trained.cfg.noise_schedule.name
     assert results["protocol"]["episode_steps"] == 50 and results["protocol"]["success_window"] == 10
     with open(trained.run_dir / "eval" / "episodes.csv") as handle:
         yaws = [float(row["yaw_deg"]) for row in csv.DictReader(handle)]
@@ -112,6 +113,27 @@ def test_objects_evaluates_on_objects_never_trained_on_and_says_which(trained, t
     with open(tmp_path / "episodes.csv") as handle:
         assert [row["object"] for row in csv.DictReader(handle)] == quick
     assert f"objects never trained on: {', '.join(quick)}; seen in training: none" in capsys.readouterr().out
+
+
+def test_a_sweep_on_other_objects_scores_each_runs_chosen_checkpoint_beside_its_own_evaluation(trained, tmp_path):
+    """sweep=<dir> objects=<set> evaluates the checkpoint each run's selection chose (found under the run's
+    checkpoints/ when the folder moved since training) into <run>/eval-<set>, leaving <run>/eval alone; a
+    selection naming a checkpoint that is not there is one line."""
+    run_dir = tmp_path / "sweep" / "graff-seed0"
+    (run_dir / "checkpoints").mkdir(parents=True)
+    for name in ("last.pt", "ckpt_chosen.pt"):
+        (run_dir / "checkpoints" / name).write_bytes(trained.checkpoint_path.read_bytes())
+    (run_dir / "eval").mkdir()
+    selection = run_dir / "eval" / "selection.json"
+    selection.write_text(json.dumps({"chosen": "/elsewhere/graff-seed0/checkpoints/ckpt_chosen.pt"}))
+    run(evaluate_config(f"sweep={tmp_path / 'sweep'}", "objects=quick", "episodes_per_object=1", "stability=false"))
+    results = json.loads((run_dir / "eval-quick" / "results.json").read_text())
+    assert results["run"]["checkpoint"] == str(run_dir / "checkpoints" / "ckpt_chosen.pt")
+    assert results["run"]["unseen_objects"] == ["cup_standin", "door_knob_standin", "light_bulb_standin"]
+    assert sorted(p.name for p in (run_dir / "eval").iterdir()) == ["selection.json"]
+    selection.write_text(json.dumps({"chosen": "/elsewhere/ckpt_gone.pt"}))
+    with pytest.raises(SystemExit, match=r"^evaluate: .*selection.json: its chosen checkpoint ckpt_gone.pt is not in "):
+        run(evaluate_config(f"sweep={tmp_path / 'sweep'}", "objects=quick", "episodes_per_object=1"))
 
 
 @pytest.mark.slow

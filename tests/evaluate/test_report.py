@@ -47,16 +47,19 @@ def episode(name: str, success: bool, stable: bool, posture: float | None, rng) 
 
 def write_run(root, method: str, noise: str, seed: int, success_rate: float, posture: float,
               reward: str | None = None, method_reward: str | None = None, graded_failures: bool = False,
-              code_version: str | None = None, overrides: list[str] | None = None):
+              code_version: str | None = None, overrides: list[str] | None = None, noise_schedule: str | None = None):
     """A run dir as training and ``python -m dexvip.evaluate`` leave it, with made-up numbers. Without ``reward``
-    and ``method_reward`` as older runs, which do not record them; ``graded_failures``: a Posture on failed
-    episodes too (the evaluation gives none), so that a method that never grasps still pairs on Posture."""
+    and ``method_reward`` (or ``noise_schedule``) as older runs, which do not record them; ``graded_failures``: a
+    Posture on failed episodes too (the evaluation gives none), so that a method that never grasps still pairs on
+    Posture."""
     rng = np.random.default_rng(seed)
-    run_dir = root / f"{method}-{reward}-{noise}-{seed}"
+    run_dir = root / "-".join(str(part) for part in (method, reward, noise, noise_schedule, seed) if part is not None)
     (run_dir / ".hydra").mkdir(parents=True)
     method_cfg = {"name": method, **({"reward": method_reward} if method_reward else {})}
+    schedule_cfg = {"noise_schedule": {"name": noise_schedule}} if noise_schedule else {}
     (run_dir / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(
-        {"method": method_cfg, "noise": {"name": noise}, "seed": seed, **({"reward": {"name": reward}} if reward else {})}))
+        {"method": method_cfg, "noise": {"name": noise}, "seed": seed, **schedule_cfg,
+         **({"reward": {"name": reward}} if reward else {})}))
     if overrides is not None:
         (run_dir / ".hydra" / "overrides.yaml").write_text(OmegaConf.to_yaml(overrides))
     if code_version:
@@ -80,6 +83,17 @@ def write_run(root, method: str, noise: str, seed: int, success_rate: float, pos
     write_robustness(run_dir / "eval", {"masses": [0.5, 1.0, 1.5], "scales": [0.8, 1.2], "episodes_per_object": EPISODES,
                                         "cells": cells}, info)
     return run_dir
+
+
+def write_unseen_evaluation(run_dir, held_out: str, objects: tuple[str, ...], success_rate: float, seed: int) -> None:
+    """``<run>/eval-<held_out>`` as ``python -m dexvip.evaluate objects=<held_out>`` leaves it, made-up numbers."""
+    rng = np.random.default_rng(100 + seed)
+    records = [EpisodeRecord(EpisodeSpec(index, name, k, math.pi * k / (EPISODES - 1)),
+                             episode(name, k < round(success_rate * EPISODES), False, 50.0, rng), np.zeros(30))
+               for index, name in enumerate(objects) for k in range(EPISODES)]
+    info = {"method": "dexvip", "noise": "none", "seed": seed, "priors": None, "trained_objects": list(OBJECTS),
+            "unseen_objects": list(objects)}
+    write_evaluation(run_dir / f"eval-{held_out}", Evaluation(records, 10.0, 4, 1, PROTOCOL), info)
 
 
 def write_priors_file(path) -> str | None:
@@ -268,7 +282,7 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
         caption = [line for line in section(index, "TSNE of hand poses (Supp. C)").splitlines() if line][-1]
         assert re.search(r"(\d+) objects' consensus human poses", caption)[1] == "4"
     header, rows = summary_csv(out / "summary.csv")
-    assert header[:7] == ["method", "reward", "noise", "seeds", "episodes", "success_mean", "success_std"]
+    assert header[:8] == ["method", "reward", "noise", "noise_schedule", "seeds", "episodes", "success_mean", "success_std"]
     row = next(row for row in rows if (row["method"], row["noise"]) == ("dexvip", "none"))
     assert row["reward"] == ""  # older runs: no reward
     assert (int(row["seeds"]), int(row["episodes"]), float(row["success_mean"]), float(row["success_std"])) == (
@@ -295,9 +309,9 @@ def compared(tmp_path):
     root = tmp_path / "sweep"
     for seed in (0, 1):
         write_run(root, "dexvip", "none", seed, 1.0, 70.0, reward="full", method_reward="full", code_version="abc1234",
-                  overrides=["experiment=cpu_compare", f"seed={seed}", "method=dexvip"])
+                  overrides=["experiment=compare", f"seed={seed}", "method=dexvip"])
         write_run(root, "dexvip", "none", seed, 0.5, 50.0, reward="aff_touch", method_reward="full",
-                  overrides=["experiment=cpu_compare", f"seed={seed}", "method=dexvip", "reward=aff_touch"])
+                  overrides=["experiment=compare", f"seed={seed}", "method=dexvip", "reward=aff_touch"])
         write_run(root, "graff", "none", seed, 0.0, 60.0, reward="aff", method_reward="aff", graded_failures=True,
                   code_version="abc1234")
     write_run(root, "dexvip", "heavy", 0, 0.5, 50.0, reward="aff_touch", method_reward="full")
@@ -355,7 +369,7 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
     assert report_command(report) == [f"dirs=[{compared}]", f"out_dir={tmp_path / 'report'}"]
     reproduce = section(report, "Reproduce")
     commands = {name: shlex.split(command) for name, command in re.findall(r"^- (.+?): `(.+)`$", reproduce, re.MULTILINE)}
-    train = ["python", "-m", "dexvip.train", "-m", "experiment=cpu_compare", "method=dexvip"]
+    train = ["python", "-m", "dexvip.train", "-m", "experiment=compare", "method=dexvip"]
     assert commands == {"dexvip": [*train, "seed=0,1"], "dexvip (reward aff_touch)": [*train, "reward=aff_touch", "seed=0,1"]}
     unknown = dict(re.findall(r"^- (.+?): seeds (.+) without `\.hydra/overrides\.yaml`$", reproduce, re.MULTILINE))
     assert unknown == {"dexvip (reward aff_touch, noise heavy)": "0", "graff": "0, 1"}
@@ -504,3 +518,39 @@ def test_an_oracle_evaluation_beside_the_report_is_its_reference_by_default(tmp_
     cup = keyed(table(oracle_section, "object"), "object")["cup_standin"]
     assert list(cup.values()) == ["cup_standin", "10", "80.0", "40.0", "12.5", "67.4"]
     assert not any(argument.startswith("oracle_results=") for argument in report_command(report))
+
+
+def test_report_names_noise_schedules_and_scores_objects_never_trained_on(tmp_path):
+    """Two heavy-noise groups that differ only in their noise schedule stay apart (the paper's ``full`` unnamed),
+    and a run's evaluations on a held-out object set are scored beside its training objects, per seed."""
+    root, out = tmp_path / "sweep", tmp_path / "report"
+    held_out_objects = ("apple_heldout", "bowl_heldout")
+    for seed, held_out_success in ((0, 0.0), (1, 0.5)):
+        run_dir = write_run(root, "dexvip", "none", seed, success_rate=1.0, posture=70.0)
+        write_unseen_evaluation(run_dir, "heldout_contactdb", held_out_objects, held_out_success, seed)
+        write_run(root, "dexvip", "heavy", seed, success_rate=0.5, posture=60.0, noise_schedule="full")
+        write_run(root, "dexvip", "heavy", seed, success_rate=1.0, posture=60.0,
+                  noise_schedule="success_every_object_deadline")
+    run(report_config(f"dirs=[{root}]", f"out_dir={out}"))
+    index = (out / "README.md").read_text()
+    curriculum = "dexvip (noise heavy, schedule success_every_object_deadline)"
+    summary = keyed(table(section(index, "Summary"), "method"), "method")
+    assert {name: numbers(row["Success"])[0] for name, row in summary.items()} == {
+        "dexvip": 100.0, "dexvip (noise heavy)": 50.0, curriculum: 100.0}
+    assert sorted(verdicts(questions(index)["Under noise"])) == sorted(
+        ["dexvip (noise heavy): no, lower", f"{curriculum}: yes, as high (the interval of the paired difference holds 0)"])
+    _, rows = summary_csv(out / "summary.csv")
+    assert sorted((row["noise"], row["noise_schedule"]) for row in rows) == [
+        ("heavy", "full"), ("heavy", "success_every_object_deadline"), ("none", "")]
+    unseen_text = section(index, "Objects never trained on")
+    unseen = keyed(table(unseen_text, "method"), "method", "metric")
+    trained, held_out = unseen["dexvip: trained objects", "Success"], unseen[
+        "dexvip: heldout_contactdb (never trained on)", "Success"]
+    assert (trained["per seed"], int(trained["episodes"])) == ("100.0, 100.0", 24)
+    assert (held_out["per seed"], int(held_out["seeds"]), int(held_out["episodes"])) == ("0.0, 50.0", 2, 24)
+    assert numbers(held_out["mean [CI]"])[0] == 25.0
+    per_object = keyed(table_after(unseen_text, "**dexvip: heldout_contactdb"), "object")
+    assert {name: numbers(row["Success"])[0] for name, row in per_object.items()} == {
+        "apple_heldout": 25.0, "bowl_heldout": 25.0}
+    # The noisy groups were never evaluated on other objects.
+    assert not any(name.startswith("dexvip (noise") for name, _ in unseen)

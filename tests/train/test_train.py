@@ -14,6 +14,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from dexvip import paths
 from dexvip.errors import UserError
 from dexvip.training.checkpoint import load_checkpoint
 from dexvip.training.loop import Trainer
@@ -505,14 +506,13 @@ def test_the_preset_settings_printed_at_start_are_the_values_the_run_gets():
     assert preset_settings("no_such_preset") == []
 
 
-def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
-    settings = preset_settings("cpu_compare")
-    assert settings[:3] == ["objects=quick", "obs=state", "shaping=cpu"]
-    assert "agent.ppo.lr=0.0001" in settings and "checkpoint_interval=100000" in settings
-    assert "checkpoint_interval=200000" not in settings
-    cfg = compose_config("experiment=cpu_compare")
-    assert "noise_schedule=full" in settings and "noise_schedule=success" not in settings
-    assert "critic=paper" in settings and "critic=asymmetric" not in settings
+def test_a_preset_built_on_another_prints_both_and_its_own_values_win(tmp_path, monkeypatch):
+    settings, quick = preset_settings("compare"), preset_settings("quickstart")
+    assert settings[:len(quick)] == quick and settings[:3] == ["objects=quick", "obs=state", "shaping=cpu"]
+    assert [s.split("=")[0] for s in settings[len(quick):]] == [
+        "resume", "eval.after_training_episodes_per_object", "eval.selection_episodes_per_object", "hydra.sweep.dir",
+        "hydra.sweep.subdir"]
+    cfg = compose_config("experiment=compare")
     for setting in settings[3:]:
         key, value = setting.split("=", 1)
         if key.startswith("hydra."):
@@ -523,6 +523,15 @@ def test_a_preset_built_on_another_prints_both_and_its_own_values_win():
         node = OmegaConf.select(cfg, key)
         node = OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
         assert override_text(node) == value, key
+    # A preset that changes a value and a group choice of the one it builds on prints only its own.
+    (tmp_path / "experiment").mkdir()
+    (tmp_path / "experiment" / "quickstart.yaml").write_text((paths.conf_dir() / "experiment" / "quickstart.yaml").read_text())
+    (tmp_path / "experiment" / "derived.yaml").write_text(
+        "defaults:\n  - quickstart\n  - override /critic: paper\ncheckpoint_interval: 100000\n")
+    monkeypatch.setattr(paths, "conf_dir", lambda: tmp_path)
+    derived = preset_settings("derived")
+    assert "checkpoint_interval=100000" in derived and "checkpoint_interval=200000" not in derived
+    assert "critic=paper" in derived and "critic=asymmetric" not in derived
 
 
 def test_a_resumed_runs_collector_processes_draw_new_episodes_and_a_new_run_keeps_its_seeds():

@@ -45,6 +45,8 @@ def run_description(
         "obs": cfg.obs.name,
         "noise": noise_name,
         "trained_noise": cfg.noise.name,
+        # None for a run from before the group existed.
+        "noise_schedule": OmegaConf.select(cfg, "noise_schedule.name", default=None),
         "seed": int(cfg.seed),
         "frames": frames,
         "objects": objects,
@@ -54,10 +56,13 @@ def run_description(
     }
 
 
-def default_out_dir(checkpoint: Path) -> Path:
-    """``<run>/eval`` for ``<run>/checkpoints/<file>``, else ``eval`` beside the checkpoint."""
+def default_out_dir(checkpoint: Path, objects: Any = None) -> Path:
+    """``<run>/eval`` for ``<run>/checkpoints/<file>``, else ``eval`` beside the checkpoint; on another object set
+    (``objects``: an ``objects=<option>`` config), ``eval-<set>`` (``eval-objects`` for a set of no name), so the
+    evaluation on the run's own objects is kept beside it."""
     parent = checkpoint.resolve().parent
-    return (parent.parent if parent.name == "checkpoints" else parent) / "eval"
+    name = "eval" if objects is None else f"eval-{objects.set or 'objects'}"
+    return (parent.parent if parent.name == "checkpoints" else parent) / name
 
 
 def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out_dir: str | None = None) -> Evaluation:
@@ -77,7 +82,7 @@ def evaluate_checkpoint(ecfg: EvaluateConfig, checkpoint: str | os.PathLike, out
     video = _video_settings(ecfg.video)
     specs = episode_schedule(names, n, list(ecfg.only_objects), ecfg.video.episodes_per_object if video else 0)
     posture = PostureJudge.of_run(cfg, ecfg.priors_file)
-    out = Path(out_dir) if out_dir else default_out_dir(checkpoint)
+    out = Path(out_dir) if out_dir else default_out_dir(checkpoint, ecfg.objects)
     workers = ecfg.workers if ecfg.workers is not None else int(eval_cfg.workers)
     settings = WorldSettings(OmegaConf.to_container(world_cfg), stats)
     evaluation = evaluate_episodes(settings, policy, specs, protocol, posture, ecfg.worlds, workers, ecfg.seed,
@@ -144,18 +149,38 @@ def evaluate_trainer(trainer, episodes_per_object: int) -> dict:
     return json_safe({**evaluation.overall, "episodes_per_second": evaluation.episodes_per_second, "out_dir": str(out)})
 
 
+def run_policy_checkpoint(last: Path) -> Path:
+    """The checkpoint a run's evaluation after training scored (``<run>/eval/selection.json``'s choice among the
+    kept checkpoints, ``eval.select_from``), else ``<run>/checkpoints/last.pt`` itself: the run's policy."""
+    selection = last.parent.parent / "eval" / "selection.json"
+    if not selection.is_file():
+        return last
+    try:
+        chosen = Path(json.loads(selection.read_text())["chosen"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as error:
+        raise EvaluationError(f"{selection}: not a checkpoint selection ({error})") from None
+    if not chosen.is_file():
+        # A run folder moved since training: its checkpoint has the same name under the run's checkpoints/.
+        chosen = last.parent / chosen.name
+    if not chosen.is_file():
+        raise EvaluationError(f"{selection}: its chosen checkpoint {chosen.name} is not in {last.parent}")
+    return chosen
+
+
 def sweep_checkpoints(sweep: str | os.PathLike) -> list[Path]:
+    """Each run's policy under ``sweep`` (:func:`run_policy_checkpoint`), in the order of the run folders."""
     root = Path(sweep)
     if not root.is_dir():
         raise EvaluationError(f"sweep dir not found: {root}")
     found = sorted(root.glob("**/checkpoints/last.pt"))
     if not found:
         raise EvaluationError(f"sweep dir {root} holds no run checkpoint (*/checkpoints/last.pt)")
-    return found
+    return [run_policy_checkpoint(last) for last in found]
 
 
 def evaluate_sweep(ecfg: EvaluateConfig) -> dict:
-    """Evaluate every run of ``ecfg.sweep`` (each into its own ``<run>/eval``) and print mean ± std over runs."""
+    """Evaluate every run of ``ecfg.sweep`` (each into its own ``<run>/eval``, or ``<run>/eval-<set>`` on another
+    object set) and print mean ± std over runs."""
     evaluations = []
     for checkpoint in sweep_checkpoints(ecfg.sweep):
         print(f"== {checkpoint}")

@@ -29,7 +29,14 @@ from dexvip.reporting.runs import (
     load_run,
     robustness_grid,
 )
-from dexvip.reporting.tables import comparison_table, interval_table, per_object_table, robustness_table, summary_table
+from dexvip.reporting.tables import (
+    comparison_table,
+    interval_table,
+    per_object_table,
+    robustness_table,
+    summary_table,
+    unseen_groups,
+)
 
 
 @dataclasses.dataclass
@@ -143,6 +150,14 @@ def build_report(rcfg: ReportConfig) -> Path:
     for name, group in groups.items():
         if evaluated(group):
             lines += per_object_table(name, group) + [""]
+    unseen = unseen_groups(groups)
+    if unseen:
+        lines += ["## Objects never trained on", "", "Each group on its training objects, then on each object set it was "
+                  "evaluated on without training on it (`python -m dexvip.evaluate objects=<set>`, the same checkpoint).",
+                  ""] + interval_table(unseen, conf, resamples, seed) + [""]
+        for name, group in unseen.items():
+            if name.endswith("(never trained on)") and evaluated(group):
+                lines += per_object_table(name, group) + [""]
     lines += ["## Paired comparisons", ""]
     if comparisons:
         lines += [f"Differences {reference} − other over seed pairs (the runs of the same seed rank, each scored "
@@ -176,6 +191,7 @@ def _write_summary_csv(path: Path, groups: dict[str, list[RunData]]) -> None:
         if not summary["seeds"]:
             continue
         row = {"method": runs[0].method, "reward": runs[0].reward or "", "noise": runs[0].noise,
+               "noise_schedule": runs[0].noise_schedule or "",
                "seeds": summary["seeds"], "episodes": summary["episodes"]}
         for key, stats in summary["metrics"].items():
             row[f"{key}_mean"] = "" if not math.isfinite(stats["mean"]) else round(stats["mean"], 4)

@@ -43,6 +43,11 @@ class RunData:
     priors_path: str | None
     code_version: str | None  # ``summary.json``'s, written when training ends
     overrides: list[str] | None  # the training command line's (``.hydra/overrides.yaml``)
+    # How the noise started in training (``noise_schedule.name``); None for runs that do not record it.
+    noise_schedule: str | None = None
+    # Evaluations on objects the run never trained on (``python -m dexvip.evaluate objects=<set>``, in
+    # ``<run>/eval-<set>``): each set's name and a copy of this run holding that evaluation as its results.
+    unseen: dict[str, RunData] = dataclasses.field(default_factory=dict)
 
     @property
     def variant_reward(self) -> str | None:
@@ -57,13 +62,16 @@ class RunData:
 
     @property
     def group(self) -> str:
-        return group_name(self.method, self.noise, self.variant_reward)
+        return group_name(self.method, self.noise, self.variant_reward, self.noise_schedule)
 
 
-def group_name(method: str, noise: str, variant_reward: str | None = None) -> str:
-    """``dexvip``, ``dexvip (noise heavy)``, ``dexvip (reward aff_touch)``, ``dexvip (reward aff_touch, noise heavy)``."""
-    details = ([f"reward {variant_reward}"] if variant_reward else []) + \
-        ([] if noise in ("none", "") else [f"noise {noise}"])
+def group_name(method: str, noise: str, variant_reward: str | None = None, noise_schedule: str | None = None) -> str:
+    """``dexvip``, ``dexvip (noise heavy)``, ``dexvip (reward aff_touch)``, ``dexvip (reward aff_touch, noise heavy)``;
+    a noisy run whose noise did not start at the first frame (a ``noise_schedule`` other than the paper's
+    ``full``) names its schedule: ``dexvip (noise heavy, schedule success_every_object_deadline)``."""
+    noisy = noise not in ("none", "")
+    details = ([f"reward {variant_reward}"] if variant_reward else []) + ([f"noise {noise}"] if noisy else []) + \
+        ([f"schedule {noise_schedule}"] if noisy and noise_schedule not in (None, "full") else [])
     return f"{method} ({', '.join(details)})" if details else method
 
 
@@ -132,6 +140,9 @@ def _select(cfg, key: str):
         return None
 
 
+UNSEEN_PREFIX = "eval-"  # <run>/eval-<set>: python -m dexvip.evaluate objects=<set>
+
+
 def load_run(path: Path) -> RunData:
     results = read_json(path / "eval" / "results.json")
     hydra_cfg = path / ".hydra" / "config.yaml"
@@ -146,7 +157,7 @@ def load_run(path: Path) -> RunData:
         raise ReportError(f"{path}: neither eval/results.json nor .hydra/config.yaml says which method this run is")
     summary = read_json(path / "summary.json") or {}
     metrics_path = path / "metrics.jsonl"
-    return RunData(
+    run = RunData(
         path=path, method=method, noise=noise, seed=seed,
         reward=info.get("reward") or _select(cfg, "reward.name"),
         method_reward=info.get("method_reward") or _select(cfg, "method.reward"),
@@ -156,7 +167,14 @@ def load_run(path: Path) -> RunData:
         priors_path=info.get("priors") or _select(cfg, "priors.path"),
         code_version=summary.get("run", {}).get("code_version"),
         overrides=_read_overrides(path / ".hydra" / "overrides.yaml"),
+        noise_schedule=info.get("noise_schedule") or _select(cfg, "noise_schedule.name"),
     )
+    for unseen_dir in sorted(path.glob(UNSEEN_PREFIX + "*/results.json")):
+        held_out = unseen_dir.parent
+        run.unseen[held_out.name[len(UNSEEN_PREFIX):]] = dataclasses.replace(
+            run, results=read_json(unseen_dir), episodes=_read_episodes(held_out / "episodes.csv"), robustness=None,
+            poses=None, unseen={})
+    return run
 
 
 def group_runs(runs: Sequence[RunData]) -> dict[str, list[RunData]]:

@@ -53,6 +53,20 @@ def interval_table(groups: dict[str, list[RunData]], confidence: float, resample
     return lines
 
 
+def unseen_groups(groups: dict[str, list[RunData]]) -> dict[str, list[RunData]]:
+    """For each group evaluated on objects it never trained on (``<run>/eval-<set>``): the group on its training
+    objects, then one pseudo-group per such set holding those evaluations, its seeds the runs that have one."""
+    paired: dict[str, list[RunData]] = {}
+    for name, runs in groups.items():
+        sets = list(dict.fromkeys(s for r in runs for s in r.unseen))
+        if not sets:
+            continue
+        paired[f"{name}: trained objects"] = runs
+        for held_out in sets:
+            paired[f"{name}: {held_out} (never trained on)"] = [r.unseen[held_out] for r in runs if held_out in r.unseen]
+    return paired
+
+
 def per_object_table(name: str, runs: Sequence[RunData]) -> list[str]:
     with_eval = evaluated(runs)
     objects = list(dict.fromkeys(obj for r in with_eval for obj in r.results["per_object"]))
