@@ -1,10 +1,14 @@
 # python -m dexvip.report dirs=[<sweep or run dir>,...] [out_dir=<dir>] [reference=dexvip]
+# python -m dexvip.report tables=<a report's folder> [out_dir=<dir>]: the same report from the compact tables it
+# wrote beside itself (runs.json, episodes.csv, training.csv, final_poses.npz), without the run folders.
 defaults:
   - report_schema
   - _self_
 
 # Run dirs (metrics.jsonl and/or eval/ from python -m dexvip.evaluate) or sweep dirs holding runs at any depth.
 dirs: []
+# A folder of a report's compact tables, instead of dirs.
+tables: null
 # null: <first dir>/report
 out_dir: null
 # The method compared with the others (null: dexvip if present, else the first group).

@@ -195,10 +195,12 @@ def headline(report: str) -> tuple[str, dict[str, str]]:
     return name, dict(value.split("=", 1) for value in values)
 
 
-def report_command(report: str) -> list[str]:
-    """The arguments of the command the Reproduce section gives to write the report again."""
-    (line,) = (line for line in section(report, "Reproduce").splitlines() if line.startswith("python -m dexvip.report "))
-    return shlex.split(line)[3:]
+def report_command(report: str, which: int = 0) -> list[str]:
+    """The arguments of the Reproduce section's commands that write the report again: from the runs it read
+    (``which=0``), then from its compact tables (``which=1``)."""
+    lines = [line for line in section(report, "Reproduce").splitlines() if line.startswith("python -m dexvip.report ")]
+    assert len(lines) == 2
+    return shlex.split(lines[which])[3:]
 
 
 def summary_csv(path) -> tuple[list[str], list[dict[str, str]]]:
@@ -554,3 +556,43 @@ def test_report_names_noise_schedules_and_scores_objects_never_trained_on(tmp_pa
         "apple_heldout": 25.0, "bowl_heldout": 25.0}
     # The noisy groups were never evaluated on other objects.
     assert not any(name.startswith("dexvip (noise") for name, _ in unseen)
+
+
+def test_the_compact_tables_beside_a_report_write_the_same_report_without_the_run_folders(compared, tmp_path):
+    write_unseen_evaluation(compared / "dexvip-full-none-0", "heldout_contactdb", ("apple_heldout",), 0.5, 0)
+    priors = write_priors_file(tmp_path / "priors.json")
+    with_priors = [f"priors_file={priors}"] if priors else []
+    first, again = tmp_path / "first", tmp_path / "again"
+    build_report(OmegaConf.to_object(report_config(f"dirs=[{compared}]", f"out_dir={first}", *with_priors)))
+    assert sorted(p.name for p in first.iterdir() if p.suffix != ".png") == [
+        "README.md", "episodes.csv", "final_poses.npz", "runs.json", "summary.csv", "training.csv"]
+    build_report(OmegaConf.to_object(report_config(f"tables={first}", f"out_dir={again}", *with_priors)))
+    original, rebuilt = (first / "README.md").read_text(), (again / "README.md").read_text()
+    assert rebuilt.splitlines()[2] == f"7 runs from the compact tables in {first}; reference method dexvip."
+    titles = [line[3:] for line in original.splitlines() if line.startswith("## ")]
+    assert "Objects never trained on" in titles
+    for title in titles:
+        if title != "Reproduce":
+            assert section(rebuilt, title) == section(original, title), title
+    # The training commands and code versions come through; the first command names the tables.
+    commands = "The runs' training commands"
+    assert section(rebuilt, "Reproduce").split(commands)[1] == section(original, "Reproduce").split(commands)[1]
+    assert report_command(rebuilt) == [f"tables={first}", f"out_dir={again}", *with_priors]
+    assert report_command(original, 1) == [f"tables={first}", f"out_dir={first}", *with_priors]
+    assert (again / "summary.csv").read_text() == (first / "summary.csv").read_text()
+    assert sorted(p.name for p in again.glob("*.png")) == sorted(p.name for p in first.glob("*.png"))
+    # Written again in place, the tables are unchanged.
+    build_report(OmegaConf.to_object(report_config(f"tables={again}", f"out_dir={again}", *with_priors)))
+    for name in ("runs.json", "episodes.csv", "training.csv"):
+        assert (again / name).read_text() == (first / name).read_text(), name
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["dirs=[{sweep}]", "tables={sweep}"], "give dirs=[<sweep or run dir>,...] or tables=<a report's folder>, one of the two"),
+    ([], "give dirs=[<sweep or run dir>,...] or tables=<a report's folder>, one of the two"),
+    (["tables={sweep}"], "{sweep}: not the report's compact tables (no runs.json, episodes.csv, training.csv, final_poses.npz)"),
+])
+def test_a_report_from_both_sources_none_or_a_folder_without_tables_is_one_line(compared, overrides, message):
+    with pytest.raises(SystemExit) as exit_info:
+        run(report_config(*(o.format(sweep=compared) for o in overrides)))
+    assert str(exit_info.value.code) == "report: " + message.format(sweep=compared)

@@ -15,6 +15,7 @@ from typing import Any, Optional
 from omegaconf import MISSING, OmegaConf
 
 from dexvip import paths
+from dexvip.reporting.compact import COMPACT_FILES, read_compact, write_compact
 from dexvip.reporting.comparisons import BASELINE, comparison_rows, headline
 from dexvip.reporting.figures import plot_metric_bars, plot_robustness, plot_training_curves, plot_tsne, tsne_priors
 from dexvip.reporting.oracle import ORACLE_BESIDE, load_oracle, oracle_section
@@ -44,6 +45,7 @@ class ReportConfig:
     """Schema of ``conf/report.yaml``."""
 
     dirs: Any = dataclasses.field(default_factory=list)
+    tables: Optional[str] = None
     out_dir: Optional[str] = None
     reference: Optional[str] = None
     priors_file: Optional[str] = None
@@ -54,11 +56,11 @@ class ReportConfig:
     tsne_perplexity: float = MISSING
 
 
-def command_line(rcfg: ReportConfig, dirs: Sequence, out: Path) -> str:
-    """The command that writes this report again: its dirs and out_dir, and the options that differ from
-    ``conf/report.yaml``'s."""
+def command_line(rcfg: ReportConfig, source: str, out: Path) -> str:
+    """The command that writes this report again: ``source`` (``dirs=[...]`` or ``tables=<dir>``), out_dir, and
+    the options that differ from ``conf/report.yaml``'s."""
     defaults = OmegaConf.load(paths.conf_dir() / "report.yaml")
-    overrides = [f"dirs=[{','.join(str(d) for d in dirs)}]", f"out_dir={out}"]
+    overrides = [source, f"out_dir={out}"]
     overrides += [f"{key}={value}" for key in ("reference", "priors_file", "oracle_results", "confidence", "resamples",
                                                "seed", "tsne_perplexity") if (value := getattr(rcfg, key)) != defaults[key]]
     return "python -m dexvip.report " + " ".join(shlex.quote(o) for o in overrides)
@@ -118,14 +120,19 @@ def build_report(rcfg: ReportConfig) -> Path:
     """Read the runs of ``rcfg.dirs``, write every figure, ``README.md`` and ``summary.csv`` to the output dir,
     return it."""
     dirs = [rcfg.dirs] if isinstance(rcfg.dirs, (str, os.PathLike)) else list(rcfg.dirs)
-    if not dirs:
-        raise ReportError("dirs is empty: give dirs=[<sweep or run dir>,...]")
-    runs = [load_run(path) for path in find_runs(dirs)]
+    if bool(dirs) == (rcfg.tables is not None):
+        raise ReportError("give dirs=[<sweep or run dir>,...] or tables=<a report's folder>, one of the two")
+    if dirs:
+        runs = [load_run(path) for path in find_runs(dirs)]
+        source, origin = f"dirs=[{','.join(str(d) for d in dirs)}]", ", ".join(str(d) for d in dirs)
+    else:
+        runs = read_compact(rcfg.tables)
+        source, origin = f"tables={rcfg.tables}", f"the compact tables in {rcfg.tables}"
     groups = group_runs(runs)
     reference = rcfg.reference or ("dexvip" if "dexvip" in groups else next(iter(groups)))
     if reference not in groups:
         raise ReportError(f"reference '{reference}' is none of the methods found: {', '.join(groups)}")
-    out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0]) / "report"
+    out = Path(rcfg.out_dir) if rcfg.out_dir else Path(dirs[0] if dirs else rcfg.tables) / "report"
     # An oracle evaluation kept beside the report is its reference unless another is named.
     oracle_path = rcfg.oracle_results or (str(out / ORACLE_BESIDE) if (out / ORACLE_BESIDE).is_file() else None)
     oracle = load_oracle(oracle_path) if oracle_path else None
@@ -134,8 +141,8 @@ def build_report(rcfg: ReportConfig) -> Path:
     conf, resamples, seed = float(rcfg.confidence), int(rcfg.resamples), int(rcfg.seed)
     comparisons = comparison_rows(groups, reference, conf, resamples, seed)
 
-    lines = ["# dexvip report", "", f"{len(runs)} runs from {', '.join(str(d) for d in dirs)}; reference method "
-             f"{reference}.", "", "## Summary", "",
+    lines = ["# dexvip report", "", f"{len(runs)} runs from {origin}; reference method {reference}.", "",
+             "## Summary", "",
              f"Mean ± std over the evaluated seeds of each group (episode reward: the mean return of an evaluation "
              f"episode). Last line: the probability that {reference} does better than {BASELINE} on a seed pair "
              f"(ties half), on Posture and Success (Paired comparisons below).", ""]
@@ -175,12 +182,15 @@ def build_report(rcfg: ReportConfig) -> Path:
     if oracle is not None:
         lines += ["", "## The scripted oracle (reference for Functionality and Posture)", ""]
         lines += oracle_section(oracle_path, oracle, runs)
-    lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, dirs, out), "```", "",
+    lines += ["", "## Reproduce", "", "```bash", command_line(rcfg, source, out), "```", "",
+              f"The same report from the compact tables beside it (`{', '.join(COMPACT_FILES)}`), without the run "
+              "folders:", "", "```bash", command_line(rcfg, f"tables={out}", out), "```", "",
               "The runs' training commands (each run's `.hydra/overrides.yaml`):", ""] + training_commands(groups)
     lines += ["", "Code versions of the runs (`summary.json`, written when training ends; `-dirty`: files differed "
               "from the commit):", ""] + code_versions(runs)
     (out / "README.md").write_text("\n".join(lines) + "\n")
     _write_summary_csv(out / "summary.csv", groups)
+    write_compact(out, runs)
     return out
 
 
