@@ -21,6 +21,7 @@ from dexvip.evaluation.rollout import EpisodeRecord, Evaluation
 from dexvip.evaluation.writers import write_evaluation, write_robustness
 from dexvip.reporting.build import build_report
 from dexvip.reporting.cli import register_config, run
+from dexvip.reporting.compact import read_compact
 from dexvip.reporting.questions import frames_to_reach, learning_curve, speed_answer
 from dexvip.reporting.runs import group_name, group_runs, load_run
 
@@ -533,7 +534,7 @@ def test_report_names_noise_schedules_and_scores_objects_never_trained_on(tmp_pa
         write_run(root, "dexvip", "heavy", seed, success_rate=0.5, posture=60.0, noise_schedule="full")
         write_run(root, "dexvip", "heavy", seed, success_rate=1.0, posture=60.0,
                   noise_schedule="success_every_object_deadline")
-    run(report_config(f"dirs=[{root}]", f"out_dir={out}"))
+    run(report_config(f"dirs=[{root}]", f"out_dir={out}", "resamples=200"))
     index = (out / "README.md").read_text()
     curriculum = "dexvip (noise heavy, schedule success_every_object_deadline)"
     summary = keyed(table(section(index, "Summary"), "method"), "method")
@@ -560,8 +561,8 @@ def test_report_names_noise_schedules_and_scores_objects_never_trained_on(tmp_pa
 
 def test_the_compact_tables_beside_a_report_write_the_same_report_without_the_run_folders(compared, tmp_path):
     write_unseen_evaluation(compared / "dexvip-full-none-0", "heldout_contactdb", ("apple_heldout",), 0.5, 0)
-    priors = write_priors_file(tmp_path / "priors.json")
-    with_priors = [f"priors_file={priors}"] if priors else []
+    # No TSNE of human poses and fewer resamples than the report's (rliable's IQM interval is most of its time).
+    with_priors = ["priors_file=no_priors.json", "resamples=200"]
     first, again = tmp_path / "first", tmp_path / "again"
     build_report(OmegaConf.to_object(report_config(f"dirs=[{compared}]", f"out_dir={first}", *with_priors)))
     assert sorted(p.name for p in first.iterdir() if p.suffix != ".png") == [
@@ -581,6 +582,12 @@ def test_the_compact_tables_beside_a_report_write_the_same_report_without_the_ru
     assert report_command(original, 1) == [f"tables={first}", f"out_dir={first}", *with_priors]
     assert (again / "summary.csv").read_text() == (first / "summary.csv").read_text()
     assert sorted(p.name for p in again.glob("*.png")) == sorted(p.name for p in first.glob("*.png"))
+    runs = {run.path.name: run for run in read_compact(first)}
+    for path in sorted(compared.iterdir()):
+        original_run = load_run(path)
+        assert runs[path.name].poses.keys() == original_run.poses.keys()
+        for key, array in original_run.poses.items():
+            np.testing.assert_array_equal(runs[path.name].poses[key], array)
     # Written again in place, the tables are unchanged.
     build_report(OmegaConf.to_object(report_config(f"tables={again}", f"out_dir={again}", *with_priors)))
     for name in ("runs.json", "episodes.csv", "training.csv"):
