@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from dexvip import paths
-from dexvip.cli import check_group_choices, expand_ranges
+from dexvip.cli import check_group_choices, check_one_mode, expand_ranges
 from tests.conftest import compose_config
 
 GROUPS = sorted(p.name for p in paths.conf_dir().iterdir() if p.is_dir())
@@ -113,6 +113,22 @@ def test_a_seed_range_sweeps_the_jobs_of_hydras_range_sweep(sugar, hydra_sweep, 
     jobs = [[f"seed={s}", "noise=heavy"] for s in seeds]
     assert sweep_jobs(sugar_argv) == sweep_jobs(hydra_argv) == jobs
     assert sweep_jobs(["-m", "seed=" + ",".join(map(str, seeds)), "noise=heavy"]) == jobs
+
+
+MODES = "give one of --run, --multirun, --cfg, --info, --shell-completion"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["-m", "seed=0,1", "--info"], f"error: --multirun and --info: {MODES}"),
+    (["seed=0..3", "--cfg", "job"], f"error: --multirun and --cfg: {MODES} (seed=a..b is a multirun)"),
+    (["--run", "--cfg", "hydra"], f"error: --run and --cfg: {MODES}"),
+])
+def test_two_of_hydras_modes_end_on_one_line(argv, message):
+    with pytest.raises(SystemExit) as exit_info:
+        check_one_mode(expand_ranges(argv), argv)
+    assert str(exit_info.value.code) == message
+    for one_mode in (["--cfg", "job", "seed=1"], ["-m", "seed=0,1"], ["seed=0..1"], ["--info"]):
+        check_one_mode(expand_ranges(one_mode), one_mode)
 
 
 def test_a_wrong_type_fails_at_composition():

@@ -55,11 +55,33 @@ def check_group_choices(argv: list[str], conf_dir) -> None:
                                  f"(conf/{match['group']}/{option}.yaml); known: {', '.join(known)}")
 
 
+# Hydra's modes, of which a command line takes one (its parser's names, the flags as a user writes them).
+_MODES = {"run": "--run", "multirun": "--multirun", "cfg": "--cfg", "info": "--info",
+          "shell_completion": "--shell-completion"}
+
+
+def check_one_mode(argv: list[str], given: list[str] | None = None) -> None:
+    """End the program on one line for a command line with two of Hydra's modes (``--multirun --cfg job``, or
+    ``seed=0..3``, a multirun, with ``--info``), which Hydra rejects with a traceback. ``given``: the command
+    line before :func:`expand_ranges`, to say where ``seed=a..b`` made it a multirun."""
+    from hydra._internal.utils import get_args_parser
+
+    parsed, _ = get_args_parser().parse_known_args(argv)
+    chosen = [flag for name, flag in _MODES.items() if getattr(parsed, name)]
+    if len(chosen) > 1:
+        by_range = given is not None and "--multirun" in chosen and not {"-m", "--multirun"} & set(given)
+        raise SystemExit(f"error: {' and '.join(chosen)}: give one of {', '.join(_MODES.values())}"
+                         + (" (seed=a..b is a multirun)" if by_range else ""))
+
+
 def prepare_argv() -> None:
-    """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it, and ``check_group_choices``."""
+    """Apply ``expand_ranges`` to ``sys.argv`` before Hydra parses it, then ``check_one_mode`` and
+    ``check_group_choices``."""
     from dexvip import paths
 
-    sys.argv[1:] = expand_ranges(sys.argv[1:])
+    given = sys.argv[1:]
+    sys.argv[1:] = expand_ranges(given)
+    check_one_mode(sys.argv[1:], given)
     check_group_choices(sys.argv[1:], paths.conf_dir())
 
 
