@@ -24,7 +24,7 @@ from dexvip.evaluation.robustness import evaluate_robustness
 from dexvip.evaluation.rollout import Evaluation, evaluate_episodes
 from dexvip.evaluation.tables import format_robustness, format_sweep, report_evaluation, summary_line
 from dexvip.evaluation.worlds import WorldSettings, evaluation_world_config, observation_stats, with_objects
-from dexvip.evaluation.writers import json_safe, write_evaluation, write_robustness
+from dexvip.evaluation.writers import UNSEEN_DIR_PREFIX, json_safe, write_evaluation, write_robustness
 from dexvip.validation import check_protocol
 
 
@@ -61,7 +61,7 @@ def default_out_dir(checkpoint: Path, objects: Any = None) -> Path:
     (``objects``: an ``objects=<option>`` config), ``eval-<set>`` (``eval-objects`` for a set of no name), so the
     evaluation on the run's own objects is kept beside it."""
     parent = checkpoint.resolve().parent
-    name = "eval" if objects is None else f"eval-{objects.set or 'objects'}"
+    name = "eval" if objects is None else UNSEEN_DIR_PREFIX + (objects.set or "objects")
     return (parent.parent if parent.name == "checkpoints" else parent) / name
 
 

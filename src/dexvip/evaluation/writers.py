@@ -23,6 +23,9 @@ EPISODES_NAME = "episodes.csv"
 PER_OBJECT_NAME = "per_object.csv"
 POSES_NAME = "final_poses.npz"
 ROBUSTNESS_NAME = "robustness.json"
+# <run>/eval-<set>: an evaluation on another object set (python -m dexvip.evaluate objects=<set>), kept beside the
+# run's own <run>/eval.
+UNSEEN_DIR_PREFIX = "eval-"
 
 
 def json_safe(value):

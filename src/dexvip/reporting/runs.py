@@ -16,6 +16,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from dexvip.errors import UserError
 from dexvip.evaluation.metrics import aggregate_summaries
+from dexvip.evaluation.writers import UNSEEN_DIR_PREFIX
 from dexvip.training.records import read_metrics
 
 EPISODE_COLUMNS = {"success": "success", "stability": "stable", "functionality": "functional", "posture": "posture"}
@@ -140,9 +141,6 @@ def _select(cfg, key: str):
         return None
 
 
-UNSEEN_PREFIX = "eval-"  # <run>/eval-<set>: python -m dexvip.evaluate objects=<set>
-
-
 def load_run(path: Path) -> RunData:
     results = read_json(path / "eval" / "results.json")
     hydra_cfg = path / ".hydra" / "config.yaml"
@@ -169,9 +167,9 @@ def load_run(path: Path) -> RunData:
         overrides=_read_overrides(path / ".hydra" / "overrides.yaml"),
         noise_schedule=info.get("noise_schedule") or _select(cfg, "noise_schedule.name"),
     )
-    for unseen_dir in sorted(path.glob(UNSEEN_PREFIX + "*/results.json")):
+    for unseen_dir in sorted(path.glob(UNSEEN_DIR_PREFIX + "*/results.json")):
         held_out = unseen_dir.parent
-        run.unseen[held_out.name[len(UNSEEN_PREFIX):]] = dataclasses.replace(
+        run.unseen[held_out.name[len(UNSEEN_DIR_PREFIX):]] = dataclasses.replace(
             run, results=read_json(unseen_dir), episodes=_read_episodes(held_out / "episodes.csv"), robustness=None,
             poses=None, unseen={})
     return run
