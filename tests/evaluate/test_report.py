@@ -22,13 +22,16 @@ from dexvip.evaluation.writers import write_evaluation, write_robustness
 from dexvip.reporting.build import build_report
 from dexvip.reporting.cli import register_config, run
 from dexvip.reporting.compact import read_compact
+from dexvip.reporting.figures import plot_seed_values, seed_values
 from dexvip.reporting.questions import frames_to_reach, learning_curve, speed_answer
 from dexvip.reporting.runs import group_name, group_runs, load_run
 
 PROTOCOL = Protocol(200, 50, 1.0, 50, 0.03, 45.0)
 OBJECTS = ("mug_standin", "cup_standin")  # the smoke run's object first
 EPISODES = 6
-FIGURES = ("training_curves.png", "metrics.png", "tsne.png", "robustness.png")
+# The sweep fixture's figures: no Posture question's (of dexvip, graff and noprior only dexvip grasps).
+FIGURES = ("training_curves.png", "metrics.png", "question_success.png", "question_speed.png", "question_noise.png",
+           "tsne.png", "robustness.png")
 
 
 def report_config(*overrides: str):
@@ -235,6 +238,8 @@ def test_report_builds_every_figure_and_the_tables(sweep, tmp_path, capsys):
             assert image.width > 300 and image.height > 200, name
     index = (out / "README.md").read_text()
     assert sorted(re.findall(r"!\[[^]]*\]\(([^)]+)\)", index)) == sorted(FIGURES)
+    assert section(index, "Question: Posture").splitlines()[-1] == (
+        "Not drawn: fewer than two of dexvip, graff, noprior have a Posture (a successful grasp in evaluation).")
     summary = keyed(table(section(index, "Summary"), "method"), "method")
     # The real smoke run (graff) was evaluated on 2 episodes.
     assert {name: (int(row["seeds"]), int(row["episodes"])) for name, row in summary.items()} == {
@@ -603,3 +608,18 @@ def test_a_report_from_both_sources_none_or_a_folder_without_tables_is_one_line(
     with pytest.raises(SystemExit) as exit_info:
         run(report_config(*(o.format(sweep=compared) for o in overrides)))
     assert str(exit_info.value.code) == "report: " + message.format(sweep=compared)
+
+
+def test_a_questions_figure_shows_each_seeds_value_of_the_groups_it_compares(compared, tmp_path):
+    groups = group_runs([load_run(path) for path in sorted(compared.iterdir())])
+    assert seed_values(groups["dexvip"], "success") == [100.0, 100.0]
+    assert seed_values(groups["graff"], "posture") == []  # no successful grasp, no Posture
+    assert plot_seed_values(groups, ["dexvip", "graff"], "posture", tmp_path / "posture.png", "") is None
+    assert plot_seed_values(groups, ["dexvip", "graff"], "success", tmp_path / "success.png", "") == "success.png"
+    with Image.open(tmp_path / "success.png") as image:
+        assert image.width > 300 and image.height > 200
+    # Two noisy groups that differ only in their schedule are two bars of the metrics figure, not one.
+    write_run(compared, "dexvip", "heavy", 0, 1.0, 50.0, noise_schedule="full")
+    write_run(compared, "dexvip", "heavy", 0, 0.0, 50.0, noise_schedule="success_every_object_deadline")
+    runs = [load_run(path) for path in sorted(compared.iterdir())]
+    assert sorted({r.noise_label for r in runs}) == ["heavy", "heavy, schedule success_every_object_deadline", "none"]

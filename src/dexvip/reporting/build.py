@@ -17,9 +17,17 @@ from omegaconf import MISSING, OmegaConf
 from dexvip import paths
 from dexvip.reporting.compact import COMPACT_FILES, read_compact, write_compact
 from dexvip.reporting.comparisons import BASELINE, comparison_rows, headline
-from dexvip.reporting.figures import plot_metric_bars, plot_robustness, plot_training_curves, plot_tsne, tsne_priors
+from dexvip.reporting.figures import (
+    plot_learning_speed,
+    plot_metric_bars,
+    plot_robustness,
+    plot_seed_values,
+    plot_training_curves,
+    plot_tsne,
+    tsne_priors,
+)
 from dexvip.reporting.oracle import ORACLE_BESIDE, load_oracle, oracle_section
-from dexvip.reporting.questions import questions
+from dexvip.reporting.questions import LEARNING_WINDOW, learning_curve, questions
 from dexvip.reporting.runs import (
     ReportError,
     RunData,
@@ -94,17 +102,46 @@ def training_commands(groups: dict[str, list[RunData]]) -> list[str]:
     return lines
 
 
+def question_figures(groups: dict[str, list[RunData]], reference: str, out: Path) -> list[tuple]:
+    """One figure per question of the paper, each seed beside the mean: (title, file or None, caption, why not
+    drawn)."""
+    noisy = [name for name, runs in groups.items()
+             if runs[0].method == reference and runs[0].variant_reward is None and runs[0].noise != "none"]
+    baseline_curve = learning_curve(groups.get(BASELINE, []), LEARNING_WINDOW)
+    level = baseline_curve[-1][1] if baseline_curve else None
+    posture_groups = [reference, BASELINE, "noprior"]
+    return [
+        ("Question: Posture", plot_seed_values(groups, posture_groups, "posture", out / "question_posture.png",
+                                                f"Posture: {reference} against {BASELINE} and noprior"),
+         "each seed's Posture (dots) and the mean over seeds (bar)",
+         f"fewer than two of {', '.join(posture_groups)} have a Posture (a successful grasp in evaluation)"),
+        ("Question: Success", plot_seed_values(groups, [reference, BASELINE], "success", out / "question_success.png",
+                                                f"Success: {reference} against {BASELINE}"),
+         "each seed's Success (dots) and the mean over seeds (bar)", f"{reference} or {BASELINE} not evaluated"),
+        ("Question: speed of learning", plot_learning_speed(groups, reference, BASELINE, level,
+                                                            out / "question_speed.png"),
+         f"training success of {reference} and {BASELINE}: mean over seeds (thick), ±1 std, each seed (thin); "
+         f"dashed: {BASELINE}'s final {LEARNING_WINDOW // 1000}k-frame window",
+         f"{reference} or {BASELINE} has no metrics.jsonl"),
+        ("Question: success under noise", plot_seed_values(groups, [reference, *noisy], "success",
+                                                           out / "question_noise.png",
+                                                           f"Success of {reference} without and with noise"),
+         "each seed's Success (dots) and the mean over seeds (bar)", f"no evaluated {reference} runs under noise"),
+    ]
+
+
 def figure_sections(groups: dict[str, list[RunData]], reference: str, priors, out: Path, perplexity: float,
                     seed: int) -> list[str]:
     """Draw the figures into ``out``; their sections, or why one is not drawn."""
     figures = [
         ("Training curves", plot_training_curves(groups, out / "training_curves.png"),
-         "training success rate vs frames; mean over seeds, ±1 std shaded (seeds in the legend)",
+         "training success rate vs frames; mean over seeds, ±1 std shaded, each seed thin (seeds in the legend)",
          "no run has metrics.jsonl"),
         ("Metrics per method (Fig. 5)", plot_metric_bars(groups, out / "metrics.png"),
          "mean ± std over seeds (n per bar); hatched: noisy sensing and actuation",
          "no run has eval/results.json"),
     ]
+    figures += question_figures(groups, reference, out)
     tsne_file, tsne_caption = plot_tsne(groups, reference, priors, out / "tsne.png", perplexity, seed)
     figures.append(("TSNE of hand poses (Supp. C)", tsne_file, tsne_caption, tsne_caption))
     figures.append(("Robustness to object mass and scale (Supp. E.2)", plot_robustness(groups, out / "robustness.png"),

@@ -1,5 +1,6 @@
-"""The report's figures: training curves, metric bars per method (Fig. 5), the TSNE of hand poses (Supp. C) and
-the robustness heatmap (Supp. E.2). Each returns its file name, or None when the runs hold nothing to draw."""
+"""The report's figures: training curves, metric bars per method (Fig. 5), one figure per question of the paper
+(each seed's value beside the mean), the TSNE of hand poses (Supp. C) and the robustness heatmap (Supp. E.2).
+Each returns its file name, or None when the runs hold nothing to draw."""
 
 from __future__ import annotations
 
@@ -25,32 +26,42 @@ def _pyplot():
     return pyplot
 
 
-def plot_training_curves(groups: dict[str, list[RunData]], path: Path) -> str | None:
-    """Success rate (%) vs frames per group: mean over seeds, ±1 std shaded. ``None`` if no run has metrics."""
-    plt = _pyplot()
-    figure, axis = plt.subplots(figsize=(7, 4.5))
+def _draw_curves(axis, groups: dict[str, list[RunData]], names) -> int:
+    """Training success (%) vs frames of each group of ``names`` on ``axis``: the mean over seeds (thick), ±1 std
+    shaded and each seed (thin); the number of groups drawn."""
     drawn = 0
-    for name, runs in groups.items():
+    for name in names:
         curves = [(np.array([r["frames"] for r in run.metrics], float),
                    np.array([100.0 * (r.get("success_rate") or 0.0) for r in run.metrics]))
-                  for run in runs if run.metrics]
+                  for run in groups.get(name, []) if run.metrics]
         if not curves:
             continue
         end = min(frames[-1] for frames, _ in curves)
         grid = np.unique(np.concatenate([frames[frames <= end] for frames, _ in curves]))
         values = np.stack([np.interp(grid, frames, success) for frames, success in curves])
         mean = values.mean(axis=0)
-        line, = axis.plot(grid, mean, label=f"{name} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
+        line, = axis.plot(grid, mean, linewidth=2, label=f"{name} ({seeds_text(len(curves))})")
         if len(curves) > 1:
             std = values.std(axis=0, ddof=1)
-            axis.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.25)
+            axis.fill_between(grid, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+            for frames, success in curves:
+                axis.plot(frames, success, color=line.get_color(), linewidth=0.6, alpha=0.6)
         drawn += 1
-    if not drawn:
-        plt.close(figure)
-        return None
     axis.set_xlabel("frames (agent steps)")
     axis.set_ylabel("training success rate (%)")
-    axis.set_title("Training curves (mean over seeds, ±1 std shaded)")
+    axis.grid(alpha=0.3)
+    return drawn
+
+
+def plot_training_curves(groups: dict[str, list[RunData]], path: Path) -> str | None:
+    """Success rate (%) vs frames per group: mean over seeds, ±1 std shaded, each seed thin. ``None`` if no run
+    has metrics."""
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(7, 4.5))
+    if not _draw_curves(axis, groups, groups):
+        plt.close(figure)
+        return None
+    axis.set_title("Training curves (mean over seeds, ±1 std shaded, each seed thin)")
     axis.legend(fontsize=8)
     axis.grid(alpha=0.3)
     figure.tight_layout()
@@ -61,7 +72,8 @@ def plot_training_curves(groups: dict[str, list[RunData]], path: Path) -> str | 
 
 def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None:
     """The four metrics per method and variant (mean ± std over seeds); noisy groups hatched beside the clean one."""
-    summaries = {(runs[0].setting, runs[0].noise): group_summary(runs) for runs in groups.values() if evaluated(runs)}
+    summaries = {(runs[0].setting, runs[0].noise_label): group_summary(runs) for runs in groups.values()
+                 if evaluated(runs)}
     if not summaries:
         return None
     plt = _pyplot()
@@ -96,6 +108,56 @@ def plot_metric_bars(groups: dict[str, list[RunData]], path: Path) -> str | None
     figure.legend(legend, [f"noise {n}" for n in noises], loc="upper right", fontsize=8)
     figure.suptitle("Grasping metrics per method (n = seeds)")
     figure.tight_layout(rect=(0, 0, 0.92, 0.95))
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path.name
+
+
+def seed_values(runs: list[RunData], metric: str) -> list[float]:
+    """Each evaluated seed's value of ``metric`` (0–100), those with none (no grasp: no Posture) left out."""
+    values = [r.results["overall"][metric] for r in evaluated(runs)]
+    return [float(v) for v in values if v is not None and np.isfinite(v)]
+
+
+def plot_seed_values(groups: dict[str, list[RunData]], names, metric: str, path: Path, title: str) -> str | None:
+    """Each seed's ``metric`` of the groups ``names`` (dots), with the mean over seeds (a bar): one question's
+    figure. ``None`` unless two of the groups have a value."""
+    present = [(name, values) for name in names if (values := seed_values(groups.get(name, []), metric))]
+    if len(present) < 2:
+        return None
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(1.8 * len(present) + 2.5, 4.2))
+    for i, (_, values) in enumerate(present):
+        axis.bar(i, np.mean(values), 0.6, color=plt.get_cmap("tab10")(i % 10), alpha=0.35, edgecolor="black",
+                 linewidth=0.5)
+        axis.scatter(i + np.linspace(-0.15, 0.15, len(values)), values, color="black", s=18, zorder=3)
+        axis.text(i, 101, f"{np.mean(values):.1f} ({seeds_text(len(values))})", ha="center", va="bottom", fontsize=7)
+    axis.set_xticks(range(len(present)))
+    axis.set_xticklabels([name for name, _ in present], rotation=15, ha="right", fontsize=8)
+    axis.set_ylim(0, 110)
+    axis.set_ylabel(f"{METRIC_TITLES[metric]} (%): each seed, bar the mean")
+    axis.set_title(title, fontsize=9)
+    axis.grid(axis="y", alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path.name
+
+
+def plot_learning_speed(groups: dict[str, list[RunData]], reference: str, baseline: str, level: float | None,
+                        path: Path) -> str | None:
+    """The speed-of-learning question's figure: ``reference``'s and ``baseline``'s training curves (mean and each
+    seed) and, dashed, ``baseline``'s final training success ``level`` (%) that the question asks about."""
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(7, 4.2))
+    if _draw_curves(axis, groups, [reference, baseline]) < 2:
+        plt.close(figure)
+        return None
+    if level is not None:
+        axis.axhline(level, color="black", linestyle="--", linewidth=1, label=f"{baseline}'s final ({level:.1f}%)")
+    axis.set_title(f"Speed of learning: {reference} against {baseline}", fontsize=9)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path.name

@@ -57,6 +57,11 @@ class RunData:
         return self.reward if known and self.reward != self.method_reward else None
 
     @property
+    def noise_label(self) -> str:
+        """The noise as the group name gives it (``heavy``, ``heavy, schedule <name>``), ``none`` without."""
+        return noise_label(self.noise, self.noise_schedule) or "none"
+
+    @property
     def setting(self) -> str:
         """The group name without the noise: what the bars of one colour share in ``metrics.png``."""
         return group_name(self.method, "none", self.variant_reward)
@@ -66,13 +71,19 @@ class RunData:
         return group_name(self.method, self.noise, self.variant_reward, self.noise_schedule)
 
 
+def noise_label(noise: str, noise_schedule: str | None) -> str | None:
+    """``heavy``; a noise that did not start at the first frame (a ``noise_schedule`` other than the paper's
+    ``full``) names its schedule: ``heavy, schedule success_every_object_deadline``. None without noise."""
+    if noise in ("none", ""):
+        return None
+    return noise + (f", schedule {noise_schedule}" if noise_schedule not in (None, "full") else "")
+
+
 def group_name(method: str, noise: str, variant_reward: str | None = None, noise_schedule: str | None = None) -> str:
-    """``dexvip``, ``dexvip (noise heavy)``, ``dexvip (reward aff_touch)``, ``dexvip (reward aff_touch, noise heavy)``;
-    a noisy run whose noise did not start at the first frame (a ``noise_schedule`` other than the paper's
-    ``full``) names its schedule: ``dexvip (noise heavy, schedule success_every_object_deadline)``."""
-    noisy = noise not in ("none", "")
-    details = ([f"reward {variant_reward}"] if variant_reward else []) + ([f"noise {noise}"] if noisy else []) + \
-        ([f"schedule {noise_schedule}"] if noisy and noise_schedule not in (None, "full") else [])
+    """``dexvip``, ``dexvip (noise heavy)``, ``dexvip (reward aff_touch)``, ``dexvip (reward aff_touch, noise heavy)``,
+    ``dexvip (noise heavy, schedule success_every_object_deadline)`` (:func:`noise_label`)."""
+    label = noise_label(noise, noise_schedule)
+    details = ([f"reward {variant_reward}"] if variant_reward else []) + ([f"noise {label}"] if label else [])
     return f"{method} ({', '.join(details)})" if details else method
 
 
