@@ -305,8 +305,10 @@ def test_report_of_an_empty_sweep_exits_with_one_line(tmp_path):
 
 
 def build(tmp_path, root, *overrides: str) -> str:
+    """The report of ``root``'s runs on 200 resamples (rliable's IQM interval is most of a report's time; the
+    tests that use it check intervals that every resample gives, or only their order)."""
     out = tmp_path / "report"
-    build_report(OmegaConf.to_object(report_config(f"dirs=[{root}]", f"out_dir={out}", *overrides)))
+    build_report(OmegaConf.to_object(report_config(f"dirs=[{root}]", f"out_dir={out}", "resamples=200", *overrides)))
     return (out / "README.md").read_text()
 
 
@@ -374,7 +376,7 @@ def test_the_first_table_ends_with_dexvip_vs_graff_and_the_questions_follow(comp
     (answer,) = (line for line in section(report, "Questions").splitlines() if line.startswith("**Answer**"))
     assert verdicts(answer) == [f"{name} against {control}: cannot be told (no {control} runs)"
                                 for name in ("dexvip", "graff") for control in ("com", "noprior")]
-    assert report_command(report) == [f"dirs=[{compared}]", f"out_dir={tmp_path / 'report'}"]
+    assert report_command(report) == [f"dirs=[{compared}]", f"out_dir={tmp_path / 'report'}", "resamples=200"]
     reproduce = section(report, "Reproduce")
     commands = {name: shlex.split(command) for name, command in re.findall(r"^- (.+?): `(.+)`$", reproduce, re.MULTILINE)}
     train = ["python", "-m", "dexvip.train", "-m", "experiment=compare", "method=dexvip"]
