@@ -27,7 +27,7 @@ from dexvip.reporting.figures import (
     tsne_priors,
 )
 from dexvip.reporting.oracle import ORACLE_BESIDE, load_oracle, oracle_section
-from dexvip.reporting.questions import LEARNING_WINDOW, learning_curve, questions
+from dexvip.reporting.questions import LEARNING_WINDOW, learning_curve, noisy_groups, questions
 from dexvip.reporting.runs import (
     ReportError,
     RunData,
@@ -105,8 +105,7 @@ def training_commands(groups: dict[str, list[RunData]]) -> list[str]:
 def question_figures(groups: dict[str, list[RunData]], reference: str, out: Path) -> list[tuple]:
     """One figure per question of the paper, each seed beside the mean: (title, file or None, caption, why not
     drawn)."""
-    noisy = [name for name, runs in groups.items()
-             if runs[0].method == reference and runs[0].variant_reward is None and runs[0].noise != "none"]
+    noisy = noisy_groups(groups, reference)
     baseline_curve = learning_curve(groups.get(BASELINE, []), LEARNING_WINDOW)
     level = baseline_curve[-1][1] if baseline_curve else None
     posture_groups = [reference, BASELINE, "noprior"]

@@ -183,14 +183,20 @@ def speed_answer(groups: dict[str, list[RunData]], reference: str, window: int =
             f"below 1: faster; the paper: 0.8)" + _answer(question, [verdict]))
 
 
+def noisy_groups(groups: dict[str, list[RunData]], reference: str) -> list[str]:
+    """The groups of ``reference``'s own reward under noise (one per noise and schedule): what the noise
+    question holds against its noise-free runs."""
+    return [name for name, runs in groups.items()
+            if runs[0].method == reference and runs[0].variant_reward is None and runs[0].noise != "none"]
+
+
 def noise_answer(groups: dict[str, list[RunData]], reference: str, confidence: float, resamples: int,
                  seed: int) -> str:
     """Success of ``reference`` under each noise it ran with against its noise-free runs: the ratio of the means
     over seeds and the paired P(improvement) of the noisy runs over the noise-free ones. Does the policy keep
     its success when sensing and actuation are noisy?"""
     title = "**Under noise** (success; the paper: 64% under heavy noise against 68% without)"
-    noisy = [name for name, runs in groups.items()
-             if runs[0].method == reference and runs[0].variant_reward is None and runs[0].noise != "none"]
+    noisy = noisy_groups(groups, reference)
     if not noisy:
         return f"{title}: n/a (no {reference} runs under noise)"
     if (missing := _unavailable(groups, reference, *noisy)) is not None:
