@@ -181,6 +181,9 @@ class RewardConfig:
     lift_on_table: float = 1.0
     # From this many training frames on (null: from the first); before them R_lift is paid in full on the table.
     lift_on_table_from: Optional[int] = None
+    # Over this many training frames after lift_on_table_from the pay falls linearly from 1 to lift_on_table
+    # (0: at once).
+    lift_on_table_fade: int = 0
     table: float = 0.0
     # true: R_table only while the object is grasped (the scoop), not at every touch of the table.
     table_while_grasped: bool = False

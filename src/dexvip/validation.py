@@ -142,6 +142,7 @@ RUN_LIMITS: dict[str, Limit] = {
     "reward.lift_height": above(0),
     "reward.lift_on_table": within(0, 1),
     "reward.lift_on_table_from": optional(at_least(0)),
+    "reward.lift_on_table_fade": at_least(0),
     "reward.reach_radius": at_least(0),
     "reward.aff_threshold": at_least(0),
     "reward.aff_distance_cap": optional(above(0)),

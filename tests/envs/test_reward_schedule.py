@@ -58,3 +58,19 @@ def test_without_training_frames_or_a_frame_r_lift_is_paid_as_the_config_says():
                                                               "reward.lift_on_table_from=null"),
                                                normalize=False, training_frames_per_step=WORLDS)
                 if isinstance(t, LiftOnTableSwitch)]
+
+
+@pytest.mark.parametrize("steps, paid", [(0, 1.0), (9, 1.0), (10, 1.0), (12, 0.625), (14, 0.25), (30, 0.25)])
+def test_with_a_fade_r_lift_s_pay_on_the_table_falls_linearly_to_its_fraction(steps, paid):
+    # 10 frames a step: in full until 100 frames, then from 1 to 0.25 over the next 40 frames.
+    switch = LiftOnTableSwitch(100, 10, 0.25, fade_frames=40)
+    switch.steps.fill_(steps)
+    assert switch.paid_on_table == pytest.approx(paid)
+
+
+def test_the_fade_reaches_the_env_s_terms_through_the_config():
+    cfg = compose_config("experiment=smoke", "shaping=cpu", "reward.lift_on_table=0", "reward.lift_on_table_from=100",
+                         "reward.lift_on_table_fade=300")
+    (switch,) = [t for t in make_env_transforms(cfg, normalize=False, training_frames_per_step=WORLDS)
+                 if isinstance(t, LiftOnTableSwitch)]
+    assert (switch.from_frames, switch.fade_frames, switch.fraction) == (100, 300, 0.0)

@@ -138,6 +138,10 @@ def test_the_run_header_says_from_which_frame_r_lift_pays_less_on_the_table(capl
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(describe_run(cfg, "quickstart"))
     assert "lift 20 (x0 with the hand on the table from 1200000 frames)" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="dexvip.train"):
+        log_run_header(describe_run(compose_config("experiment=quickstart", "reward.lift_on_table_fade=400000"), "quickstart"))
+    assert "lift 20 (x0 with the hand on the table from 1000000 frames, reached over 400000 frames)" in caplog.text
 
 
 @pytest.mark.parametrize("method, shown", [("dexvip", True), ("touch", False)])

@@ -178,5 +178,5 @@ def make_env_transforms(
     # Last, so that the transforms before it keep their places in a checkpoint from a run without it.
     if cfg.reward.lift and cfg.reward.lift_on_table_from is not None and training_frames_per_step is not None:
         transforms.append(LiftOnTableSwitch(cfg.reward.lift_on_table_from, training_frames_per_step,
-                                            cfg.reward.lift_on_table))
+                                            cfg.reward.lift_on_table, fade_frames=cfg.reward.lift_on_table_fade))
     return Compose(*transforms)

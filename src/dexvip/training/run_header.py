@@ -76,6 +76,7 @@ def describe_run(cfg: DictConfig, experiment: str | None, overrides: Sequence[st
         "table_while_grasped": bool(reward.table_while_grasped),
         "lift_on_table": float(reward.lift_on_table),
         "lift_on_table_from": reward.lift_on_table_from,
+        "lift_on_table_fade": int(reward.lift_on_table_fade),
         "touch_gate": float(reward.touch_fraction_threshold),
         "aff_distance_cap_m": reward.aff_distance_cap,
         "aff_grasped_scale": float(reward.aff_grasped_scale),
@@ -120,7 +121,11 @@ def log_run_header(run: dict) -> None:
     when = {"table": " (while grasped)"} if run["table_while_grasped"] else {}
     if run["lift_on_table"] != 1:
         when["lift"] = f" (x{run['lift_on_table']:g} with the hand on the table"
-        when["lift"] += f" from {run['lift_on_table_from']} frames)" if run["lift_on_table_from"] else ")"
+        if run["lift_on_table_from"]:
+            when["lift"] += f" from {run['lift_on_table_from']} frames"
+            if run["lift_on_table_fade"]:
+                when["lift"] += f", reached over {run['lift_on_table_fade']} frames"
+        when["lift"] += ")"
     if "reach" in run["reward_weights"]:
         when["reach"] = f" (beyond {run['reach_radius_m']:g} m)"
     weights = ", ".join(f"{name} {weight:g}{when.get(name, '')}" for name, weight in run["reward_weights"].items())
