@@ -8,7 +8,12 @@
 # - agent.ppo.max_kl=0.1: an update ends at the first minibatch (after the first) whose approximate KL from
 #   the collecting policy exceeds 0.1. Without it, the true-state critic's seed 0 collapsed once the noise
 #   came (one update's KL 0.2, success 0 from then on).
-# Measured: results/noise_heavy.md.
+# - agent.ppo.critic_loss=smooth_l1 (Huber): the value's gradient on a large error is bounded. Under R_aff's
+#   grasp bonus (shaping=cpu) returns and value errors are several times larger, and under the squared error
+#   one seed's critic loss rose 14 -> 205 in 32k frames and the gradient through the shared encoder undid a
+#   policy at 0.80 training success (0.0 at the end); with the bonus over seeds 0-3 the main job scored
+#   100.0, 60.0, 93.3, 100.0 under Huber.
+# Measured: results/noise_heavy.md, results/learning.
 critic:
   name: asymmetric
 agent:
@@ -16,3 +21,4 @@ agent:
     critic_inputs: true_state_shared_encoder
   ppo:
     max_kl: 0.1
+    critic_loss: smooth_l1

@@ -10,7 +10,8 @@
 #   noise is a random walk around the current pose instead of a jump across each joint's range, and
 #   "close the fingers" or "raise the arm" is a constant action;
 # - shaping=cpu (conf/shaping/cpu.yaml, the same for every method): R_lift (paid with the hand on the table
-#   until 1.0M frames, then for a lift only), R_table, R_reach and a 10% touch gate;
+#   until 1.0M frames, then for a lift only), R_aff's grasp bonus near the affordance region, R_table, R_reach
+#   and a 10% touch gate;
 # - noise_schedule=success_every_object_deadline (conf/noise_schedule/success_every_object_deadline.yaml):
 #   under noise=light or heavy, the noise starts once the policy grasps every object, and over 1.0-1.2M frames
 #   at the latest (noise_schedule=full: the paper's, from the first frame);
@@ -24,8 +25,8 @@
 #   saturates half of the [-1, 1] action range with noise), a tanh-bounded mean, a larger learning rate
 #   than the paper's 150M-frame 5e-5, and rewards scaled for the critic;
 # - critic=asymmetric (conf/critic/asymmetric.yaml, the same for every method): the value reads the noise-free
-#   state through the actor's encoder, and an update stops once the policy has moved 0.1 in approximate KL
-#   (critic=paper: the paper's);
+#   state through the actor's encoder, fitted by the Huber loss, and an update stops once the policy has moved
+#   0.1 in approximate KL (critic=paper: the paper's);
 # - the evaluation after training scores the one of the run's last three checkpoints (1.4M, 1.6M, 1.8M frames)
 #   of highest success on 10 validation episodes per object at other yaws (eval.select_from=3; the paper's:
 #   the final policy, eval.select_from=1): late in training one run's success swings by 0.2-0.5 within 100k

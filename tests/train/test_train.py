@@ -147,8 +147,8 @@ def test_the_run_header_says_from_which_frame_r_lift_pays_less_on_the_table(capl
 @pytest.mark.parametrize("method, shown", [("dexvip", True), ("touch", False)])
 @pytest.mark.parametrize("on_table", ["1", "0"])
 def test_the_run_header_names_r_aff_s_grasp_bonus_where_the_method_has_r_aff(caplog, method, shown, on_table):
-    cfg = compose_config("experiment=quickstart", f"method={method}", "reward.aff_grasp_bonus=20",
-                         f"reward.lift_on_table={on_table}")
+    # The quickstart's shaping=cpu sets the bonus; the method decides whether it has R_aff to add it to.
+    cfg = compose_config("experiment=quickstart", f"method={method}", f"reward.lift_on_table={on_table}")
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(describe_run(cfg, "quickstart"))
     assert ("+20 while grasped within 0.03 m of the region (falloff 0.02 m)" in caplog.text) is shown
@@ -175,12 +175,12 @@ def test_the_run_header_names_the_speed_shortcuts(caplog, speed, noslip, epochs,
     assert f"speed={speed}: noslip_iterations={noslip}; PPO {epochs} epochs, advantage {advantage}" in caplog.text
 
 
-@pytest.mark.parametrize("critic, inputs, max_kl", [("asymmetric", "true_state_shared_encoder", "0.1"),
-                                                    ("paper", "observed", "None")])
-def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl):
+@pytest.mark.parametrize("critic, inputs, max_kl, loss", [("asymmetric", "true_state_shared_encoder", "0.1", "smooth_l1"),
+                                                          ("paper", "observed", "None", "l2")])
+def test_the_run_header_names_the_critic(caplog, critic, inputs, max_kl, loss):
     with caplog.at_level(logging.INFO, logger="dexvip.train"):
         log_run_header(describe_run(compose_config("experiment=quickstart", f"critic={critic}"), "quickstart"))
-    assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}, critic_loss=l2" in caplog.text
+    assert f"critic={critic}: critic_inputs={inputs}, max_kl={max_kl}, critic_loss={loss}" in caplog.text
 
 
 @pytest.mark.parametrize("override, printed", [
