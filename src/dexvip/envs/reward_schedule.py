@@ -17,11 +17,11 @@ from torchrl.envs.transforms import Transform
 
 class LiftOnTableSwitch(Transform):
     """R_lift in full while the grasping hand touches the table until ``from_frames`` training frames, then at
-    ``fraction`` (reached linearly over ``fade_frames`` frames after ``from_frames``; 0: at once): sets the ``on_table`` of the base env's ``lift`` term, and the ``grasp_bonus_on_table`` of
-    its ``aff`` term where it has one (the grasp's pay on the table, one rule for both). It counts the env's steps (a
-    persistent buffer, so checkpoints hold it and a resumed run switches at the same frame); a step of this
-    process's env is ``frames_per_step`` training frames. A step's reward uses the value set after the step
-    before it."""
+    ``fraction``, reached linearly over ``fade_frames`` frames after ``from_frames`` (0: at once). It sets the
+    ``on_table`` of the base env's ``lift`` term, and the ``grasp_bonus_on_table`` of its ``aff`` term where it
+    has one (the grasp's pay on the table, one rule for both). It counts the env's steps (a persistent buffer,
+    so checkpoints hold it and a resumed run switches at the same frame); a step of this process's env is
+    ``frames_per_step`` training frames. A step's reward uses the value set after the step before it."""
 
     def __init__(self, from_frames: int, frames_per_step: int, fraction: float, fade_frames: int = 0):
         super().__init__(in_keys=[], out_keys=[])
